@@ -844,3 +844,37 @@ fn a_funnel_pour_forms_a_pile_and_resumes_bit_for_bit_on_another_thread_count() 
     assert!((8.0..35.0).contains(&angle), "angle {angle}");
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// FNV-1a, to fingerprint a final state without a hashing dependency.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+#[test]
+fn results_change_only_with_the_engine_revision() {
+    // The ball-count study's 7-ball straw pour (HSCM, funnel, plate) for 0.3 s: enough
+    // insertions, contacts and wall hits that any change to the time-step rule, the force sums
+    // or a law shows in the bits. When this fails after a deliberate change, bump
+    // `dem_integrator::ENGINE_REVISION` (stored calibration results are keyed on it) and record
+    // the new fingerprint here.
+    let mut loaded = LoadedScenario::from_file(&data_path("scenarios/ball-count-7.ron")).unwrap();
+    loaded.scenario.time.max_time = 0.3;
+    let out = std::env::temp_dir().join(format!("peanut-dem-revision-{}", std::process::id()));
+    let options = RunOptions { threads: 2, out_dir: out.clone(), resume: false, stop_at: None };
+    let result = run_scenario(&loaded, &options, &mut |_| {}).unwrap();
+    let state = std::fs::read(out.join("final.csv")).unwrap();
+    assert!(
+        result.inserted >= 100,
+        "only {} bodies inserted: the fingerprint would see little",
+        result.inserted
+    );
+    let fingerprint = (dem_integrator::ENGINE_REVISION, result.steps, fnv1a(&state));
+    let _ = std::fs::remove_dir_all(&out);
+    assert_eq!(
+        fingerprint,
+        (2, 4549, 12_930_389_437_228_711_501),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}

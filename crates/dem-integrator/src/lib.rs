@@ -28,6 +28,14 @@
 //! (the Rayleigh wave must not cross a particle in one step), and 20 % of `π √(m*/k)` for linear
 //! springs, which keeps at least 15 steps per contact. A user step above the stable one is refused.
 
+/// The revision of the engine's results: bumped by every change that alters what a scenario
+/// simulates to (the time-step rule, the order of force sums, a law's equations), so that stored
+/// results of an older engine are recomputed rather than reused. A fingerprint test
+/// (`tests/tests/engine_revision.rs`) fails when results change without a bump.
+///
+/// Revision 2: the critical step uses each template's contact mass (issue #5, VALIDATION E18).
+pub const ENGINE_REVISION: u32 = 2;
+
 mod checkpoint;
 pub mod decks;
 pub mod factory;

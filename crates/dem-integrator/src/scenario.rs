@@ -826,6 +826,8 @@ pub struct Progress {
     pub inserted: (u64, u64),
     /// Current rms speed (m/s).
     pub rms_speed: f64,
+    /// The time step (s).
+    pub time_step: f64,
 }
 
 /// The run's phase (part of the checkpoint).
@@ -871,6 +873,10 @@ pub struct RunResult {
     pub time_step: f64,
     /// Critical time step (s).
     pub critical_time_step: f64,
+    /// The material pair that sets the critical step (empty in results written before it was
+    /// recorded).
+    #[serde(default)]
+    pub critical_pair: String,
     /// Whether the settle criterion was met (otherwise `max_time` ended the run).
     pub settled: bool,
     /// Settling time: when the settle criterion was first met (s).
@@ -919,6 +925,73 @@ pub fn run_scenario(
     let visitor = RunVisitor { loaded, options, progress };
     let law = &loaded.scenario.law;
     crate::with_threads(options.threads, || law.dispatch(visitor))?
+        .map_err(|e| loaded.error_at("law", format!("law: {e}")))?
+}
+
+/// What a scenario's world will step with, without running it (`cargo xtask run --check`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TimeStepPlan {
+    /// The law, as dispatched.
+    pub law: String,
+    /// The time step (s).
+    pub time_step: f64,
+    /// The smallest critical step (s).
+    pub critical_time_step: f64,
+    /// The material pair that sets it.
+    pub critical_pair: String,
+    /// Per template: name, spheres, mass and contact mass at its smallest scale (kg).
+    pub templates: Vec<TemplatePlan>,
+}
+
+/// One template's part of a [`TimeStepPlan`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TemplatePlan {
+    /// Template name.
+    pub name: String,
+    /// Number of spheres.
+    pub spheres: usize,
+    /// Body mass at the smallest scale (kg).
+    pub mass: f64,
+    /// Contact mass at the smallest scale (kg): what sets the critical step.
+    pub contact_mass: f64,
+}
+
+/// Builds a scenario's world and reports its time step and what sets it.
+///
+/// # Errors
+/// As [`build`].
+pub fn time_step_plan(loaded: &LoadedScenario) -> Result<TimeStepPlan, EngineError> {
+    struct PlanVisitor<'a>(&'a LoadedScenario);
+    impl LawVisitor for PlanVisitor<'_> {
+        type Output = Result<TimeStepPlan, EngineError>;
+        fn visit<L: ContactLaw + 'static>(self, law: L) -> Self::Output {
+            let (world, _, _) = build(law, self.0)?;
+            let templates = world
+                .templates()
+                .iter()
+                .map(|t| {
+                    let s3 = t.min_scale.powi(3);
+                    TemplatePlan {
+                        name: t.name.clone(),
+                        spheres: t.spheres.len(),
+                        mass: t.mass * s3,
+                        contact_mass: t.contact_mass() * s3,
+                    }
+                })
+                .collect();
+            Ok(TimeStepPlan {
+                law: describe(&self.0.scenario.law),
+                time_step: world.time_step(),
+                critical_time_step: world.critical_time_step(),
+                critical_pair: world.critical_pair().to_owned(),
+                templates,
+            })
+        }
+    }
+    loaded
+        .scenario
+        .law
+        .dispatch(PlanVisitor(loaded))
         .map_err(|e| loaded.error_at("law", format!("law: {e}")))?
 }
 
@@ -1172,6 +1245,7 @@ fn run_with_law<L: ContactLaw + 'static>(
                 contacts: world.contacts(),
                 inserted: (factory.inserted(), factory.config().count),
                 rms_speed: speed,
+                time_step: dt,
             });
             if let Some(every) = checkpoint_every
                 && step % every == 0
@@ -1200,6 +1274,7 @@ fn run_with_law<L: ContactLaw + 'static>(
         steps: world.steps(),
         time_step: dt,
         critical_time_step: world.critical_time_step(),
+        critical_pair: world.critical_pair().to_owned(),
         settled: state.phase == Phase::Finished,
         settling_time: state.settled_at,
         inserted: factory.inserted(),

@@ -271,6 +271,7 @@ pub struct World<L: ContactLaw> {
     pub(crate) config: WorldConfig,
     pub(crate) dt: f64,
     pub(crate) critical_dt: f64,
+    pub(crate) critical_pair: String,
     pub(crate) material_names: Vec<String>,
     pub(crate) n_materials: usize,
     pub(crate) pair_table: Vec<L::Pair>,
@@ -430,16 +431,19 @@ impl<L: ContactLaw> World<L> {
             None => return Err(EngineError::invalid("templates", "no material pair can meet")),
         };
 
-        // Smallest radius and lightest body per material, at the templates' smallest scale.
+        // Smallest radius and lightest contact mass per material, at the templates' smallest
+        // scale. The contact mass (not the body's mass) is what a contact on a clump sees when
+        // the clump lies on a neighbour through several spheres (see the template module).
         let mut r_min = vec![f64::INFINITY; n];
         let mut m_min = vec![f64::INFINITY; n];
         let mut r_max: f64 = 0.0;
         for t in &templates {
             let s3 = t.min_scale.powi(3);
+            let contact_mass = t.contact_mass() * s3;
             for s in &t.spheres {
                 let m = s.material as usize;
                 r_min[m] = r_min[m].min(s.radius * t.min_scale);
-                m_min[m] = m_min[m].min(t.mass * s3);
+                m_min[m] = m_min[m].min(contact_mass);
                 r_max = r_max.max(s.radius * t.max_scale);
             }
         }
@@ -525,6 +529,7 @@ impl<L: ContactLaw> World<L> {
             config,
             dt,
             critical_dt: critical,
+            critical_pair: critical_pair.clone(),
             material_names: names,
             n_materials: n,
             pair_table,
@@ -1176,6 +1181,11 @@ impl<L: ContactLaw> World<L> {
     /// The smallest critical step of the law over the material pairs present (s).
     pub fn critical_time_step(&self) -> f64 {
         self.critical_dt
+    }
+
+    /// The material pair that sets the critical step, e.g. `stalk–steel (wall)`.
+    pub fn critical_pair(&self) -> &str {
+        &self.critical_pair
     }
 
     /// Simulated time (s).

@@ -134,9 +134,9 @@ impl BaseScenario {
     }
 }
 
-/// The engine release that produced a stored result: part of every key, so that results of an
-/// older engine are not mistaken for this one's.
-const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// The release and the engine revision that produced a stored result: part of every key, so that
+/// results of an older engine are not mistaken for this one's.
+const ENGINE_VERSION: (&str, u32) = (env!("CARGO_PKG_VERSION"), dem_integrator::ENGINE_REVISION);
 
 /// The height above which spheres belong to the funnel, not the pile: the outlet of a repose rig.
 pub fn funnel_outlet_z(scenario: &Scenario) -> Option<f64> {

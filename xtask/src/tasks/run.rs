@@ -28,11 +28,20 @@ pub struct Args {
     /// Stop after this much simulated time with a checkpoint (to try `--resume`).
     #[arg(long)]
     stop_at: Option<f64>,
+    /// Only build the world and print its time step, the pair that sets it and each template's
+    /// mass and contact mass (JSON); simulate nothing.
+    #[arg(long)]
+    check: bool,
 }
 
 /// Runs the scenario.
 pub fn run(args: Args) -> Result<()> {
     let loaded = LoadedScenario::from_file(&args.scenario)?;
+    if args.check {
+        let plan = dem_integrator::scenario::time_step_plan(&loaded)?;
+        println!("{}", serde_json::to_string_pretty(&plan)?);
+        return Ok(());
+    }
     let out = args.out.unwrap_or_else(|| PathBuf::from("target/runs").join(&loaded.scenario.name));
     let options = RunOptions {
         threads: args.threads,
@@ -51,8 +60,8 @@ pub fn run(args: Args) -> Result<()> {
     let result = run_scenario(&loaded, &options, &mut |p| {
         bar.set_position((p.time * scale) as u64);
         bar.set_message(format!(
-            "{:.4}/{:.2} s | {} bodies ({} inserted of {}), {} spheres | {} contacts | rms {:.2e} m/s",
-            p.time, p.max_time, p.bodies, p.inserted.0, p.inserted.1, p.spheres, p.contacts, p.rms_speed
+            "{:.4}/{:.2} s (dt {:.2e} s) | {} bodies ({} inserted of {}), {} spheres | {} contacts | rms {:.2e} m/s",
+            p.time, p.max_time, p.time_step, p.bodies, p.inserted.0, p.inserted.1, p.spheres, p.contacts, p.rms_speed
         ));
     });
     bar.finish();

@@ -13,6 +13,12 @@
 //! - Critical time step: the Rayleigh time `π R sqrt(ρ/G) / (0.1631 ν + 0.8766)` of the smaller
 //!   touching sphere, taking the smaller of the two materials' values (rigid ones excluded),
 //!   because the pair constants are symmetric and do not know which material is which body's.
+//!   The Rayleigh time presumes the touching body is a solid sphere of that radius. A clump
+//!   sphere can be lighter than that (overlapping spheres, several spheres on one neighbour,
+//!   lever arms: the body's contact mass, see dem-integrator's templates), and a spring's period
+//!   goes as `√m`, so the step is shortened by `√(m* / m*ₛ)` when the pair's effective mass `m*`
+//!   is below `m*ₛ`, that of solid spheres of the two radii at the smaller of the two
+//!   densities. A single solid sphere (of either material) is never shortened.
 
 use crate::laws::require_one_deformable;
 use crate::material::{effective_shear_modulus, effective_youngs_modulus};
@@ -37,6 +43,8 @@ pub struct HertzMindlinPair {
     pub dashpot_prefactor: f64,
     /// Smallest Rayleigh time per unit radius of the two materials (s/m).
     pub rayleigh_time_per_radius: f64,
+    /// The smaller of the two densities (kg/m³): the solid sphere the Rayleigh time presumes.
+    pub reference_density: f64,
 }
 
 impl NormalModel for HertzMindlin {
@@ -61,11 +69,17 @@ impl NormalModel for HertzMindlin {
             effective_shear_modulus: effective_shear_modulus(a, b),
             dashpot_prefactor: -DASHPOT_FACTOR * coefficients.damping_ratio_beta(),
             rayleigh_time_per_radius: rayleigh,
+            reference_density: a.density.min(b.density),
         })
     }
 
     fn critical_time_step(&self, pair: &HertzMindlinPair, bodies: &BodyPair) -> f64 {
-        pair.rayleigh_time_per_radius * bodies.radius_i.min(bodies.radius_j)
+        let rayleigh = pair.rayleigh_time_per_radius * bodies.radius_i.min(bodies.radius_j);
+        let solid = |r: f64| pair.reference_density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let solid_pair =
+            BodyPair { mass_i: solid(bodies.radius_i), mass_j: solid(bodies.radius_j), ..*bodies };
+        let lightness = bodies.effective_mass() / solid_pair.effective_mass();
+        if lightness < 1.0 { rayleigh * lightness.sqrt() } else { rayleigh }
     }
 
     #[inline(always)]
