@@ -7,6 +7,7 @@ mod calibration;
 mod diagnose;
 mod executor;
 mod plots;
+mod ron_file;
 mod store;
 mod tasks;
 

@@ -147,17 +147,8 @@ pub struct Profile {
 impl CalibrationConfig {
     /// Reads and checks a configuration; errors name the file, line, column and field.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading the calibration config {}", path.display()))?;
-        let config: Self = ron::from_str(&text).map_err(|e| {
-            anyhow::anyhow!(
-                "{}:{}:{}: {}",
-                path.display(),
-                e.span.start.line,
-                e.span.start.col,
-                e.code
-            )
-        })?;
+        let config: Self =
+            crate::ron_file::load(path, "calibration config", &crate::ron_file::options())?;
         config.check().with_context(|| format!("in {}", path.display()))?;
         Ok(config)
     }

@@ -200,19 +200,8 @@ pub struct SelftestSize {
 impl DiagnoseConfig {
     /// Reads and checks a configuration; errors name the file, line, column and field.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading the diagnosis config {}", path.display()))?;
-        let options = ron::Options::default()
-            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-        let config: Self = options.from_str(&text).map_err(|e| {
-            anyhow::anyhow!(
-                "{}:{}:{}: {}",
-                path.display(),
-                e.span.start.line,
-                e.span.start.col,
-                e.code
-            )
-        })?;
+        let config: Self =
+            crate::ron_file::load(path, "diagnosis config", &crate::ron_file::implicit_some())?;
         config.check().with_context(|| format!("in {}", path.display()))?;
         Ok(config)
     }

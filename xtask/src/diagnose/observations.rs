@@ -248,20 +248,17 @@ pub struct Observations {
     pub path: Option<PathBuf>,
 }
 
-/// Parses RON text (errors with `path:line:column`).
+/// Parses RON text (errors with `path:line:column`), for tests that need no file; [`load`]
+/// reads a file the same way.
+#[cfg(test)]
 pub fn parse(text: &str, path: &str) -> Result<ObservationsFile> {
-    let options =
-        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    options.from_str(text).map_err(|e| {
-        anyhow::anyhow!("{path}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code)
-    })
+    crate::ron_file::parse(text, path, &crate::ron_file::implicit_some())
 }
 
 /// Reads and checks an observations file.
 pub fn load(path: &Path) -> Result<Observations> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading the observations file {}", path.display()))?;
-    let file = parse(&text, &path.display().to_string())?;
+    let file: ObservationsFile =
+        crate::ron_file::load(path, "observations file", &crate::ron_file::implicit_some())?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut obs = check(&file, dir).with_context(|| path.display().to_string())?;
     obs.path = Some(path.to_path_buf());
