@@ -6,6 +6,7 @@
 mod calibration;
 mod diagnose;
 mod executor;
+mod markdown;
 mod plots;
 mod ron_file;
 mod store;

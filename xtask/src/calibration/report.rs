@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use super::analysis::Analysis;
 use super::config::CalibrationConfig;
+use crate::markdown::Table;
 use crate::plots::{self, Grid, Labels, Series};
 use dem_stats::{AnovaRow, FitStatistics};
 
@@ -246,82 +247,67 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
     for note in input.notes {
         writeln!(out, "> {note}\n")?;
     }
-    writeln!(out, "## Factors\n\n| factor | parameter | −1 | +1 |\n|---|---|---|---|")?;
+    writeln!(out, "## Factors\n")?;
+    let mut factors = Table::new(["factor", "parameter", "−1", "+1"]);
     for f in &config.factors {
-        writeln!(out, "| {} | {} | {} | {} |", f.name, f.description, f.low, f.high)?;
+        factors.row([f.name.clone(), f.description.clone(), f.low.to_string(), f.high.to_string()]);
     }
+    out.push_str(&factors.render());
     writeln!(out, "\n## Design and responses (cf. the study's Table 4)\n")?;
     let names = config.factor_names();
-    write!(out, "| std | run |")?;
-    for n in &names {
-        write!(out, " {n} (coded) |")?;
-    }
-    for n in &names {
-        write!(out, " {n} |")?;
-    }
-    writeln!(out, " angle (°) | sd (°) | geometric (°) | repeats | wall (s) |")?;
-    writeln!(out, "|{}", "---|".repeat(2 + 2 * names.len() + 5))?;
+    let mut headers = vec!["std".to_owned(), "run".to_owned()];
+    headers.extend(names.iter().map(|n| format!("{n} (coded)")));
+    headers.extend(names.iter().cloned());
+    headers
+        .extend(["angle (°)", "sd (°)", "geometric (°)", "repeats", "wall (s)"].map(str::to_owned));
+    let mut design = Table::new(headers);
     for r in input.design {
-        write!(out, "| {} | {} |", r.std_order, r.run_order)?;
-        for x in &r.coded {
-            write!(out, " {x:.3} |")?;
-        }
-        for x in &r.actual {
-            write!(out, " {x:.4} |")?;
-        }
-        writeln!(
-            out,
-            " {:.2} | {:.2} | {} | {} | {:.1} |",
-            r.mean_deg,
-            r.sd_deg,
+        let mut cells = vec![r.std_order.to_string(), r.run_order.to_string()];
+        cells.extend(r.coded.iter().map(|x| format!("{x:.3}")));
+        cells.extend(r.actual.iter().map(|x| format!("{x:.4}")));
+        cells.extend([
+            format!("{:.2}", r.mean_deg),
+            format!("{:.2}", r.sd_deg),
             opt(r.geometric_deg, 2),
-            r.angles_deg.len(),
-            r.wall_s
-        )?;
+            r.angles_deg.len().to_string(),
+            format!("{:.1}", r.wall_s),
+        ]);
+        design.row(cells);
     }
+    out.push_str(&design.render());
     writeln!(
         out,
         "\n## ANOVA for the {} model (Type III sums of squares; cf. Table 5)\n",
         a.model.order().name()
     )?;
-    writeln!(
-        out,
-        "| source | sum of squares | df | mean square | F | p |\n|---|---|---|---|---|---|"
-    )?;
+    let mut anova = Table::new(["source", "sum of squares", "df", "mean square", "F", "p"]);
     for r in a.anova() {
-        writeln!(
-            out,
-            "| {} | {:.3} | {} | {:.3} | {} | {} |",
-            r.source,
-            r.ss,
-            r.df,
-            r.ms,
+        anova.row([
+            r.source.clone(),
+            format!("{:.3}", r.ss),
+            r.df.to_string(),
+            format!("{:.3}", r.ms),
             opt(r.f, 3),
-            p_text(r.p)
-        )?;
+            p_text(r.p),
+        ]);
     }
+    out.push_str(&anova.render());
     let s = a.fit();
-    writeln!(out, "\n| statistic | value |\n|---|---|")?;
-    writeln!(
-        out,
-        "| std. dev. | {:.4} |\n| mean | {:.4} |\n| C.V. % | {} |",
-        s.std_dev,
-        s.mean,
-        opt(s.cv_percent, 2)
-    )?;
-    writeln!(
-        out,
-        "| R² | {:.4} |\n| adjusted R² | {:.4} |\n| predicted R² | {} |",
-        s.r2,
-        s.adj_r2,
-        opt(s.pred_r2, 4)
-    )?;
-    writeln!(
-        out,
-        "| PRESS | {} |\n| adequate precision | {} |",
-        opt(s.press, 2),
-        opt(s.adeq_precision, 3)
-    )?;
+    let mut statistics = Table::new(["statistic", "value"]);
+    for (name, value) in [
+        ("std. dev.", format!("{:.4}", s.std_dev)),
+        ("mean", format!("{:.4}", s.mean)),
+        ("C.V. %", opt(s.cv_percent, 2)),
+        ("R²", format!("{:.4}", s.r2)),
+        ("adjusted R²", format!("{:.4}", s.adj_r2)),
+        ("predicted R²", opt(s.pred_r2, 4)),
+        ("PRESS", opt(s.press, 2)),
+        ("adequate precision", opt(s.adeq_precision, 3)),
+    ] {
+        statistics.row([name.to_owned(), value]);
+    }
+    writeln!(out)?;
+    out.push_str(&statistics.render());
     writeln!(
         out,
         "\nFit summary: the sequential sums of squares suggest the **{}** model.\n",
@@ -338,10 +324,15 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
         "## Optimum for the physical angle {:.1}° ± {:.1}° (cf. Table 6)\n",
         t.angle_deg, t.sd_deg
     )?;
-    writeln!(out, "| factor | coded | actual |\n|---|---|---|")?;
+    let mut optimum = Table::new(["factor", "coded", "actual"]);
     for (i, n) in names.iter().enumerate() {
-        writeln!(out, "| {n} | {:.4} | {:.4} |", a.optimum_coded[i], a.optimum_actual[i])?;
+        optimum.row([
+            n.clone(),
+            format!("{:.4}", a.optimum_coded[i]),
+            format!("{:.4}", a.optimum_actual[i]),
+        ]);
     }
+    out.push_str(&optimum.render());
     writeln!(
         out,
         "\nPredicted angle there: **{:.2}°** (desirability {:.3}).",

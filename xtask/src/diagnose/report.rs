@@ -9,26 +9,33 @@ use anyhow::{Context, Result};
 use super::analysis::{Diagnosis, EffectResult};
 use super::observations::{Observable, Observations};
 use super::pipeline::{PileValues, Plan, Setup};
+use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
 
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.filter(|x| x.is_finite()).map_or("–".into(), |x| format!("{x:.digits$}"))
 }
 
-fn effect_row(e: &EffectResult) -> String {
+/// The header of the effect tables.
+const EFFECT_COLUMNS: [&str; 6] = [
+    "effect",
+    "fitted parameters",
+    "score",
+    "gap, fitted",
+    "gap, held out",
+    "remainder within noise",
+];
+
+fn effect_row(table: &mut Table, e: &EffectResult) {
     let params: Vec<String> = e.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
-    format!(
-        "| {}{} | {} | {} | {} → {} | {} → {} | {} |\n",
-        e.name,
-        if e.determined { "" } else { " (undetermined)" },
+    table.row([
+        format!("{}{}", e.name, if e.determined { "" } else { " (undetermined)" }),
         params.join(", "),
         opt(e.score, 1),
-        opt(e.gap_before, 2),
-        opt(e.gap_after, 2),
-        opt(e.held_out_gap_before, 2),
-        opt(e.held_out_gap_after, 2),
-        if e.remaining_within_noise { "yes" } else { "no" },
-    )
+        format!("{} → {}", opt(e.gap_before, 2), opt(e.gap_after, 2)),
+        format!("{} → {}", opt(e.held_out_gap_before, 2), opt(e.held_out_gap_after, 2)),
+        (if e.remaining_within_noise { "yes" } else { "no" }).to_owned(),
+    ]);
 }
 
 /// Writes `report.md`, `summary.json` and plots into `out`; returns the files written.
@@ -65,18 +72,16 @@ pub fn write(
         let _ =
             writeln!(md, "Observations: `{}` ({}). {}\n", p.display(), obs.description, obs.source);
     }
-    let _ =
-        writeln!(md, "| condition | tested | changes against the base scenario |\n|---|---|---|");
+    let mut conditions = Table::new(["condition", "tested", "changes against the base scenario"]);
     for c in &plan.conditions {
         let changes: Vec<String> = c.changes.iter().map(|x| x.describe()).collect();
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} |",
-            c.name,
+        conditions.row([
+            c.name.as_str(),
             if c.observed { "observed" } else { "candidate for the next test" },
-            if changes.is_empty() { "none".to_owned() } else { changes.join("; ") }
-        );
+            &if changes.is_empty() { "none".to_owned() } else { changes.join("; ") },
+        ]);
     }
+    md.push_str(&conditions.render());
     let _ = writeln!(md);
     let _ = writeln!(
         md,
@@ -105,31 +110,33 @@ pub fn write(
         fmt_map(&b.refit_in_box),
         fmt_map(&b.refit)
     );
-    let _ = writeln!(
-        md,
-        "| condition | observable | observed ± measurement | simulated ± stochastic | gap | surrogate error ± sd | after refit in box | bounds cost | model form ± combined | significant |\n|---|---|---|---|---|---|---|---|---|---|"
-    );
+    let mut budget = Table::new([
+        "condition",
+        "observable",
+        "observed ± measurement",
+        "simulated ± stochastic",
+        "gap",
+        "surrogate error ± sd",
+        "after refit in box",
+        "bounds cost",
+        "model form ± combined",
+        "significant",
+    ]);
     for r in &b.rows {
-        let _ = writeln!(
-            md,
-            "| {} | {} ({}) | {:.3} ± {:.3} | {} ± {} | {} | {} ± {} | {} | {} | {} ± {} | {} |",
-            r.condition,
-            r.observable.name(),
-            r.unit,
-            r.observed,
-            r.measurement,
-            opt(r.simulated, 3),
-            opt(r.stochastic, 3),
+        budget.row([
+            r.condition.clone(),
+            format!("{} ({})", r.observable.name(), r.unit),
+            format!("{:.3} ± {:.3}", r.observed, r.measurement),
+            format!("{} ± {}", opt(r.simulated, 3), opt(r.stochastic, 3)),
             opt(r.gap, 3),
-            opt(r.surrogate_error, 3),
-            opt(r.surrogate, 3),
+            format!("{} ± {}", opt(r.surrogate_error, 3), opt(r.surrogate, 3)),
             opt(r.after_refit_in_box, 3),
             opt(r.calibration_bounds, 3),
-            opt(r.model_form, 3),
-            opt(r.combined, 3),
-            if r.significant { "**yes**" } else { "no" }
-        );
+            format!("{} ± {}", opt(r.model_form, 3), opt(r.combined, 3)),
+            (if r.significant { "**yes**" } else { "no" }).to_owned(),
+        ]);
     }
+    md.push_str(&budget.render());
     if let Some((m, s, n)) = b.image_method_deg {
         let _ = writeln!(
             md,
@@ -153,22 +160,25 @@ pub fn write(
     if diagnosis.where_.is_empty() {
         let _ = writeln!(md, "Nothing to locate.\n");
     } else {
-        let _ = writeln!(
-            md,
-            "| condition | observable | part of the pile | model-form residual | uncertainty | significant |\n|---|---|---|---|---|---|"
-        );
+        let mut where_ = Table::new([
+            "condition",
+            "observable",
+            "part of the pile",
+            "model-form residual",
+            "uncertainty",
+            "significant",
+        ]);
         for w in &diagnosis.where_ {
-            let _ = writeln!(
-                md,
-                "| {} | {} | {} | {:+.3} | {:.3} | {} |",
-                w.condition,
-                w.observable,
-                w.region,
-                w.residual,
-                w.uncertainty,
-                if w.significant { "**yes**" } else { "no" }
-            );
+            where_.row([
+                w.condition.clone(),
+                w.observable.clone(),
+                w.region.clone(),
+                format!("{:+.3}", w.residual),
+                format!("{:.3}", w.uncertainty),
+                (if w.significant { "**yes**" } else { "no" }).to_owned(),
+            ]);
         }
+        md.push_str(&where_.render());
         let _ = writeln!(md);
     }
     let _ = writeln!(md, "## Effects, best held-out score first\n");
@@ -176,23 +186,19 @@ pub fn write(
         md,
         "Score S = held-out deviance Σ[z² + ln(1 + v/σ²)] + k ln n (lower is better; a difference under 2 separates nothing). Gaps are RMS residuals in observation uncertainties, before (null model) → after (with the effect), on the fitted and on held-out conditions.\n"
     );
-    let _ = writeln!(
-        md,
-        "| effect | fitted parameters | score | gap, fitted | gap, held out | remainder within noise |\n|---|---|---|---|---|---|"
-    );
+    let mut effects = Table::new(EFFECT_COLUMNS);
     for e in &diagnosis.effects {
-        md.push_str(&effect_row(e));
+        effect_row(&mut effects, e);
     }
+    md.push_str(&effects.render());
     if let Some(t) = &diagnosis.top_two {
         let _ = writeln!(
             md,
             "\nTop two together (additive: their changes are assumed not to interact):\n"
         );
-        let _ = writeln!(
-            md,
-            "| effect | fitted parameters | score | gap, fitted | gap, held out | remainder within noise |\n|---|---|---|---|---|---|"
-        );
-        md.push_str(&effect_row(t));
+        let mut top_two = Table::new(EFFECT_COLUMNS);
+        effect_row(&mut top_two, t);
+        md.push_str(&top_two.render());
     }
     let _ = writeln!(
         md,
@@ -212,23 +218,21 @@ pub fn write(
         .collect();
     for e in shown {
         let _ = writeln!(md, "### How far the gap shrinks with {}\n", e.name);
-        let _ = writeln!(
-            md,
-            "| observable | fitted: before → after | held out: before → after | combined uncertainty |\n|---|---|---|---|"
-        );
+        let mut shrink = Table::new([
+            "observable",
+            "fitted: before → after",
+            "held out: before → after",
+            "combined uncertainty",
+        ]);
         for g in &e.by_observable {
-            let _ = writeln!(
-                md,
-                "| {} ({}) | {:.3} → {:.3} | {} → {} | {:.3} |",
-                g.observable.name(),
-                g.unit,
-                g.before,
-                g.after,
-                opt(g.held_out_before, 3),
-                opt(g.held_out_after, 3),
-                g.uncertainty
-            );
+            shrink.row([
+                format!("{} ({})", g.observable.name(), g.unit),
+                format!("{:.3} → {:.3}", g.before, g.after),
+                format!("{} → {}", opt(g.held_out_before, 3), opt(g.held_out_after, 3)),
+                format!("{:.3}", g.uncertainty),
+            ]);
         }
+        md.push_str(&shrink.render());
         let _ = writeln!(md);
     }
     let n = &diagnosis.next_measurement;
@@ -247,10 +251,12 @@ pub fn write(
                 n.between.join(", "),
                 n.reason
             );
-            let _ = writeln!(md, "| model | predicted ({}) |\n|---|---|", o.display_unit().0);
+            let mut predictions =
+                Table::new(["model".to_owned(), format!("predicted ({})", o.display_unit().0)]);
             for (m, (v, s)) in &n.predictions {
-                let _ = writeln!(md, "| {m} | {v:.3} ± {s:.3} |");
+                predictions.row([m.clone(), format!("{v:.3} ± {s:.3}")]);
             }
+            md.push_str(&predictions.render());
         }
         _ => {
             let _ = writeln!(md, "{}", n.reason);

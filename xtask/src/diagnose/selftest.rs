@@ -30,6 +30,7 @@ use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set
 use super::report;
 use super::run::{Options, load_config};
 use super::synthetic::{Noise, measured};
+use crate::markdown::Table;
 use crate::store::Store;
 
 /// One self-test case.
@@ -357,24 +358,29 @@ fn write(out: &Path, s: &SelftestSummary) -> Result<()> {
         "## Confusion (rows: true effect, columns: named effect)\n\n```\n{}```\n",
         confusion_table(s)
     );
-    let _ = writeln!(
-        md,
-        "## Cases\n\n| # | true effect | strength | named | significant gap | held-out gap before → after | ranking |\n|---|---|---|---|---|---|---|"
-    );
+    let _ = writeln!(md, "## Cases\n");
+    let mut cases = Table::new([
+        "#",
+        "true effect",
+        "strength",
+        "named",
+        "significant gap",
+        "held-out gap before → after",
+        "ranking",
+    ]);
+    let two = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.2}"));
     for (k, c) in s.cases.iter().enumerate() {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} | {} | {} → {} | {} |",
-            k + 1,
-            c.true_effect.as_deref().unwrap_or("none"),
-            c.strength.map_or("–".into(), |v| format!("{v:.2}")),
-            c.named_effect.as_deref().unwrap_or("none"),
-            if c.significant_gap { "yes" } else { "no" },
-            c.held_out_gap_before.map_or("–".into(), |v| format!("{v:.2}")),
-            c.held_out_gap_after.map_or("–".into(), |v| format!("{v:.2}")),
-            c.ranking.join(" < ")
-        );
+        cases.row([
+            (k + 1).to_string(),
+            c.true_effect.as_deref().unwrap_or("none").to_owned(),
+            two(c.strength),
+            c.named_effect.as_deref().unwrap_or("none").to_owned(),
+            (if c.significant_gap { "yes" } else { "no" }).to_owned(),
+            format!("{} → {}", two(c.held_out_gap_before), two(c.held_out_gap_after)),
+            c.ranking.join(" < "),
+        ]);
     }
+    md.push_str(&cases.render());
     let path = out.join("report.md");
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))
 }

@@ -19,6 +19,7 @@ use serde::Serialize;
 use crate::calibration::config::MeasurementConfig;
 use crate::calibration::report::mean_sd;
 use crate::calibration::simulate::{self, BaseScenario};
+use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
 use crate::store::Store;
 
@@ -162,11 +163,15 @@ pub fn run(args: Args) -> Result<()> {
         "{} straws of 5 × 10 mm per pile, {} repeats, HSCM + CDT rolling, the study's coefficients.\n",
         args.particles, args.repeats
     )?;
-    writeln!(
-        md,
-        "| balls | angle (°) | sd (°) | geometric (°) | wall per pile (s) | time vs previous | spheres |"
-    )?;
-    writeln!(md, "|---|---|---|---|---|---|---|")?;
+    let mut table = Table::new([
+        "balls",
+        "angle (°)",
+        "sd (°)",
+        "geometric (°)",
+        "wall per pile (s)",
+        "time vs previous",
+        "spheres",
+    ]);
     let mut previous: Option<f64> = None;
     let cell =
         |v: Option<f64>, d: usize| v.map_or_else(|| "failed".to_owned(), |v| format!("{v:.d$}"));
@@ -175,18 +180,18 @@ pub fn run(args: Args) -> Result<()> {
             (Some(p), Some(w)) => format!("{:+.1} %", 100.0 * (w / p - 1.0)),
             _ => "–".to_owned(),
         };
-        writeln!(
-            md,
-            "| {} | {} | {} | {} | {} | {ratio} | {} |",
-            r.balls,
+        table.row([
+            r.balls.to_string(),
             cell(r.mean_deg, 2),
             cell(r.sd_deg, 2),
             cell(r.geometric_deg, 2),
             cell(r.wall_s, 1),
-            r.spheres
-        )?;
+            ratio,
+            r.spheres.to_string(),
+        ]);
         previous = r.wall_s.or(previous);
     }
+    md.push_str(&table.render());
     match converged {
         Some(n) => writeln!(
             md,

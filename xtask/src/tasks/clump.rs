@@ -20,6 +20,8 @@ use dem_geometry::shapes::{self, StrawModel};
 use dem_geometry::{Clump, Sphere, io};
 use std::path::{Path, PathBuf};
 
+use crate::markdown::Table;
+
 /// The built-in particle models.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Model {
@@ -186,18 +188,25 @@ fn series(json: bool) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
         println!("straw 5 mm × 10 mm: errors of the sphere union against the cylinder (signed %)");
-        println!("| model | spheres | volume | length | axial inertia | transverse inertia |");
-        println!("|---|---|---|---|---|---|");
+        let mut table = Table::new([
+            "model",
+            "spheres",
+            "volume",
+            "length",
+            "axial inertia",
+            "transverse inertia",
+        ]);
         for (model, e) in &rows {
-            println!(
-                "| {model} | {} | {:+.2} | {:+.2} | {:+.2} | {:+.2} |",
-                e.spheres,
-                100.0 * e.volume,
-                100.0 * e.length,
-                100.0 * e.axial_inertia,
-                100.0 * e.transverse_inertia
-            );
+            table.row([
+                model.clone(),
+                e.spheres.to_string(),
+                format!("{:+.2}", 100.0 * e.volume),
+                format!("{:+.2}", 100.0 * e.length),
+                format!("{:+.2}", 100.0 * e.axial_inertia),
+                format!("{:+.2}", 100.0 * e.transverse_inertia),
+            ]);
         }
+        print!("{}", table.render());
         println!("(inertia per unit density, so it includes the volume deficit)");
     }
     Ok(())
