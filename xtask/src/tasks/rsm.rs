@@ -14,9 +14,9 @@
 
 use anyhow::{Context as _, bail};
 use dem_stats::{
-    AnovaRow, Dataset, FactorRange, FitSummary, FittedModel, Goal, ModelOrder, Optimization,
-    OptimizeOptions, ResponseGoal, SearchBox, Table, factor_letter, optimize::optimize,
-    parse_assignments,
+    AnovaRow, Dataset, FactorRange, FitSummary, FittedModel, Goal, LackOfFitRow, ModelOrder,
+    Optimization, OptimizeOptions, ResponseGoal, SearchBox, SequentialRow, Table, factor_letter,
+    optimize::optimize, parse_assignments,
 };
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
@@ -233,52 +233,62 @@ fn opt_text(value: Option<f64>, decimals: usize) -> String {
     value.map_or_else(|| "N/A".into(), |v| format!("{v:.decimals$}"))
 }
 
+/// One line of a sums-of-squares table (sequential, lack of fit, ANOVA).
+struct SsLine<'a> {
+    source: &'a str,
+    ss: f64,
+    df: usize,
+    ms: f64,
+    f: Option<f64>,
+    p: Option<f64>,
+}
+
+impl SsLine<'_> {
+    /// The header of a sums-of-squares table whose source column is `width` wide.
+    fn header(out: &mut String, width: usize) -> std::fmt::Result {
+        writeln!(
+            out,
+            "{:<width$} {:>14} {:>4} {:>12} {:>9} {:>9}",
+            "Source", "Sum of Squares", "df", "Mean Square", "F-value", "p-value"
+        )
+    }
+
+    /// Writes the line, its source column `width` wide, `note` after it.
+    fn write(&self, out: &mut String, width: usize, note: &str) -> std::fmt::Result {
+        writeln!(
+            out,
+            "{:<width$} {:>14.4} {:>4} {:>12.4} {:>9} {:>9}{note}",
+            self.source,
+            self.ss,
+            self.df,
+            self.ms,
+            self.f.map_or_else(String::new, |f| format!("{f:.2}")),
+            p_text(self.p)
+        )
+    }
+}
+
 fn write_fit_summary(out: &mut String, summary: &FitSummary, choosing: bool) -> anyhow::Result<()> {
     let suggested = summary.suggested;
     writeln!(out, "Fit Summary\n\nSequential Model Sum of Squares [Type I]")?;
-    writeln!(
-        out,
-        "{:<18} {:>14} {:>4} {:>12} {:>9} {:>9}",
-        "Source", "Sum of Squares", "df", "Mean Square", "F-value", "p-value"
-    )?;
+    SsLine::header(out, 18)?;
     for row in &summary.sequential {
         let note = if row.order == Some(suggested) && row.order > Some(ModelOrder::Mean) {
             "  Suggested"
         } else {
             ""
         };
-        writeln!(
-            out,
-            "{:<18} {:>14.4} {:>4} {:>12.4} {:>9} {:>9}{note}",
-            row.source,
-            row.ss,
-            row.df,
-            row.ms,
-            row.f.map_or_else(String::new, |f| format!("{f:.2}")),
-            p_text(row.p)
-        )?;
+        let SequentialRow { source, ss, df, ms, f, p, .. } = row;
+        SsLine { source, ss: *ss, df: *df, ms: *ms, f: *f, p: *p }.write(out, 18, note)?;
     }
     for (order, reason) in &summary.aliased {
         writeln!(out, "{:<18} aliased: {reason}", order.name())?;
     }
     if !summary.lack_of_fit.is_empty() {
         writeln!(out, "\nLack of Fit Tests")?;
-        writeln!(
-            out,
-            "{:<18} {:>14} {:>4} {:>12} {:>9} {:>9}",
-            "Source", "Sum of Squares", "df", "Mean Square", "F-value", "p-value"
-        )?;
-        for row in &summary.lack_of_fit {
-            writeln!(
-                out,
-                "{:<18} {:>14.4} {:>4} {:>12.4} {:>9} {:>9}",
-                row.source,
-                row.ss,
-                row.df,
-                row.ms,
-                row.f.map_or_else(String::new, |f| format!("{f:.2}")),
-                p_text(row.p)
-            )?;
+        SsLine::header(out, 18)?;
+        for LackOfFitRow { source, ss, df, ms, f, p } in &summary.lack_of_fit {
+            SsLine { source, ss: *ss, df: *df, ms: *ms, f: *f, p: *p }.write(out, 18, "")?;
         }
     }
     writeln!(out, "\nModel Summary Statistics")?;
@@ -324,11 +334,7 @@ fn write_anova(out: &mut String, model: &FittedModel) -> anyhow::Result<()> {
         model.order().name(),
         model.response_name()
     )?;
-    writeln!(
-        out,
-        "{:<14} {:>14} {:>4} {:>12} {:>9} {:>9}",
-        "Source", "Sum of Squares", "df", "Mean Square", "F-value", "p-value"
-    )?;
+    SsLine::header(out, 14)?;
     for row in model.anova() {
         let verdict = match (row.source.as_str(), row.p) {
             ("Model", Some(p)) => {
@@ -347,16 +353,9 @@ fn write_anova(out: &mut String, model: &FittedModel) -> anyhow::Result<()> {
             }
             _ => "",
         };
-        writeln!(
-            out,
-            "{:<14} {:>14.4} {:>4} {:>12.4} {:>9} {:>9}{verdict}",
-            label(&row.source),
-            row.ss,
-            row.df,
-            row.ms,
-            row.f.map_or_else(String::new, |f| format!("{f:.2}")),
-            p_text(row.p)
-        )?;
+        let source = label(&row.source);
+        SsLine { source: &source, ss: row.ss, df: row.df, ms: row.ms, f: row.f, p: row.p }
+            .write(out, 14, verdict)?;
     }
     let s = model.statistics();
     writeln!(out)?;
