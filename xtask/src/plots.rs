@@ -8,6 +8,7 @@ use std::sync::Once;
 
 use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -99,6 +100,31 @@ fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("{e}")
 }
 
+/// A chart on a white `root`, titled `title` in `title_size` points, over `x` × `y`, with its
+/// mesh and axis titles drawn.
+fn chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    title_size: u32,
+    labels: &Labels<'_>,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", title_size))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x, y)
+        .map_err(err)?;
+    chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(err)?;
+    Ok(chart)
+}
+
 /// Predicted against actual with the line y = x (Design-Expert's diagnostic plot).
 pub fn predicted_vs_actual(
     stem: &Path,
@@ -128,15 +154,7 @@ fn scatter_body<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(err)?;
-    let mut chart = ChartBuilder::on(root)
-        .caption(labels.title, ("sans-serif", 24))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(60)
-        .build_cartesian_2d(lo..hi, lo..hi)
-        .map_err(err)?;
-    chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(err)?;
+    let mut chart = chart(root, labels.title, 24, labels, lo..hi, lo..hi)?;
     chart.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.stroke_width(1))).map_err(err)?;
     chart
         .draw_series(points.iter().map(|&(x, y)| Circle::new((x, y), 5, BLUE.filled())))
@@ -177,15 +195,7 @@ fn lines_body<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(err)?;
-    let mut chart = ChartBuilder::on(root)
-        .caption(labels.title, ("sans-serif", 24))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(60)
-        .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)
-        .map_err(err)?;
-    chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(err)?;
+    let mut chart = chart(root, labels.title, 24, labels, xs.0..xs.1, ys.0..ys.1)?;
     for (k, s) in series.iter().enumerate() {
         let colour = Palette99::pick(k).to_rgba();
         chart
@@ -242,7 +252,6 @@ where
     DB::ErrorType: 'static,
 {
     let (zlo, zhi) = span(grid.z.iter().flatten().copied());
-    root.fill(&WHITE).map_err(err)?;
     let x0 = grid.xs[0];
     let x1 = grid.xs[grid.xs.len() - 1];
     let y0 = grid.ys[0];
@@ -250,14 +259,14 @@ where
     let dx = (x1 - x0) / (grid.xs.len() - 1) as f64;
     let dy = (y1 - y0) / (grid.ys.len() - 1) as f64;
     let title = format!("{} ({zlo:.1} … {zhi:.1})", labels.title);
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 22))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0 - dx / 2.0..x1 + dx / 2.0, y0 - dy / 2.0..y1 + dy / 2.0)
-        .map_err(err)?;
-    chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(err)?;
+    let mut chart = chart(
+        root,
+        &title,
+        22,
+        labels,
+        x0 - dx / 2.0..x1 + dx / 2.0,
+        y0 - dy / 2.0..y1 + dy / 2.0,
+    )?;
     let levels = 12.0;
     let cells = grid.ys.iter().enumerate().flat_map(|(j, &y)| {
         grid.xs.iter().enumerate().map(move |(i, &x)| {
