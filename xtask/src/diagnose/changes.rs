@@ -441,17 +441,23 @@ fn walk<'a>(
     }
 }
 
+/// The quick-profile base scenario (`data/calibration/quick.scenario.ron`), for the tests of
+/// the change and effect layers.
+#[cfg(test)]
+pub(crate) fn quick_scenario() -> Scenario {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/calibration/quick.scenario.ron");
+    match dem_integrator::scenario::LoadedScenario::from_file(std::path::Path::new(path)) {
+        Ok(l) => l.scenario,
+        Err(e) => panic!("{e}"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dem_integrator::scenario::LoadedScenario;
 
     fn base() -> Scenario {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/calibration/quick.scenario.ron");
-        match LoadedScenario::from_file(std::path::Path::new(path)) {
-            Ok(l) => l.scenario,
-            Err(e) => panic!("{e}"),
-        }
+        quick_scenario()
     }
 
     fn value(text: &str) -> ron::Value {

@@ -315,15 +315,7 @@ impl Effect {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dem_integrator::scenario::LoadedScenario;
-
-    fn base() -> Scenario {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/calibration/quick.scenario.ron");
-        match LoadedScenario::from_file(std::path::Path::new(path)) {
-            Ok(l) => l.scenario,
-            Err(e) => panic!("{e}"),
-        }
-    }
+    use crate::diagnose::changes::quick_scenario as base;
 
     #[test]
     fn off_leaves_the_scenario_untouched_and_on_changes_it() -> Result<()> {
