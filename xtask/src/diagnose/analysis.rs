@@ -1077,12 +1077,33 @@ fn findings(
                 if e.remaining_within_noise { "within the noise" } else { "still beyond the noise" }
             ));
         }
+    } else if let Some(best) = ranking.undetermined.filter(|_| ranking.significant_gap) {
+        out.push(format!(
+            "The data cannot separate the effects: the best held-out score is {}'s, but its {} \
+             parameter(s) are fitted to only {} observed value(s), which cannot determine them, \
+             so no effect is named. More observed values (other observables or conditions) are \
+             needed.",
+            plan.models[best].name,
+            plan.models[best].factors(setup),
+            targets.len()
+        ));
     } else if ranking.significant_gap {
-        out.push(
+        let undetermined: Vec<&str> =
+            effects.iter().filter(|e| !e.determined).map(|e| e.name.as_str()).collect();
+        out.push(if undetermined.is_empty() {
             "No effect of the library improves the held-out residual by more than its penalty: \
              the gap is real but none of these effects explains it."
-                .into(),
-        );
+                .into()
+        } else {
+            format!(
+                "No effect improves the held-out residual by more than its penalty, but the {} \
+                 observed value(s) cannot determine the parameters of {}, so the data cannot \
+                 separate them from the calibrated model alone nor rule them out. More observed \
+                 values (other observables or conditions) are needed.",
+                targets.len(),
+                undetermined.join(", ")
+            )
+        });
     } else {
         out.push("No effect is named: there is no significant gap to explain.".into());
     }
@@ -1102,4 +1123,62 @@ fn findings(
         out.push(format!("Next measurement: {}", next.reason));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::diagnose::mock;
+
+    /// A summary quantity (mean, sd, 4 repeats) in SI.
+    fn summary(unit: &str, mean: f64, sd: f64) -> String {
+        format!("Summary(unit: \"{unit}\", mean: {mean}, sd: {sd}, n: 4)")
+    }
+
+    /// What condition `i` measures when cohesion is on at half strength and c at coded 0.2:
+    /// the angle, and the height too when `height`.
+    fn measured(i: usize, height: bool) -> (usize, Vec<(&'static str, String)>) {
+        let (a, h) = mock::formula(i, 0.2, Some(("cohesion", 0.5)));
+        let mut m = vec![("angle", summary("rad", a, 0.004))];
+        if height {
+            m.push(("height", summary("m", h, 0.0002)));
+        }
+        (i, m)
+    }
+
+    #[test]
+    fn with_enough_values_the_true_effect_is_named() -> anyhow::Result<()> {
+        let setup = mock::setup_from(mock::CONFIG)?;
+        let obs = mock::observations(&(0..3).map(|i| measured(i, true)).collect::<Vec<_>>())?;
+        let d = mock::diagnosis(&setup, &obs)?;
+        assert!(d.significant_gap, "{:#?}", d.findings);
+        assert_eq!(d.top_effect.as_deref(), Some("cohesion"), "{:#?}", d.findings);
+        Ok(())
+    }
+
+    #[test]
+    fn too_few_values_for_an_effect_cannot_separate() -> anyhow::Result<()> {
+        // Two conditions, one angle each: two values for c and an effect's parameter.
+        let setup = mock::setup_from(mock::CONFIG)?;
+        let obs = mock::observations(&[measured(0, false), measured(1, false)])?;
+        let d = mock::diagnosis(&setup, &obs)?;
+        assert_eq!(d.top_effect, None, "{:#?}", d.findings);
+        assert!(d.effects.iter().all(|e| !e.determined), "{:#?}", d.effects);
+        assert!(
+            d.findings.iter().any(|f| f.contains("cannot separate") && f.contains("parameter")),
+            "{:#?}",
+            d.findings
+        );
+        Ok(())
+    }
+
+    #[test]
+    fn one_condition_cannot_separate_the_effects() -> anyhow::Result<()> {
+        let setup = mock::setup_from(mock::CONFIG)?;
+        let obs = mock::observations(&[measured(0, true)])?;
+        let d = mock::diagnosis(&setup, &obs)?;
+        assert_eq!(d.top_effect, None, "{:#?}", d.findings);
+        assert!(d.effects.iter().all(|e| e.score.is_none()), "{:#?}", d.effects);
+        assert!(d.findings.iter().any(|f| f.contains("cannot separate")), "{:#?}", d.findings);
+        Ok(())
+    }
 }

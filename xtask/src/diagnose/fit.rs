@@ -322,8 +322,13 @@ pub struct Ranking {
     pub significant_gap: bool,
     /// The named model: `None` for the null (no significant gap, or no effect beats the null).
     pub named: Option<usize>,
-    /// Models whose score is within [`SEPARATION`] of the best (the best included).
+    /// Models whose score is within [`SEPARATION`] of the best (the best included); every scored
+    /// model when the best is [`undetermined`](Self::undetermined).
     pub not_separated: Vec<usize>,
+    /// The best-scored model when the data do not determine its parameters (no more fitted
+    /// values than parameters): its score says nothing, so it is not named and the data cannot
+    /// separate the models.
+    pub undetermined: Option<usize>,
 }
 
 /// Ranks assessments (index 0 is the null model).
@@ -341,16 +346,21 @@ pub fn rank(assessments: &[Assessment], null_parameters: usize) -> Ranking {
     });
     let best = order.first().copied();
     let best_score = best.and_then(|b| assessments[b].score).unwrap_or(f64::INFINITY);
-    let not_separated: Vec<usize> = order
-        .iter()
-        .copied()
-        .filter(|&i| assessments[i].score.is_some_and(|s| s - best_score < SEPARATION))
-        .collect();
+    let undetermined = best.filter(|&b| !assessments[b].determined);
+    let not_separated: Vec<usize> = if undetermined.is_some() {
+        order.clone()
+    } else {
+        order
+            .iter()
+            .copied()
+            .filter(|&i| assessments[i].score.is_some_and(|s| s - best_score < SEPARATION))
+            .collect()
+    };
     let named = match best {
-        Some(b) if b != 0 && significant_gap => Some(b),
+        Some(b) if b != 0 && significant_gap && undetermined.is_none() => Some(b),
         _ => None,
     };
-    Ranking { order, significant_gap, named, not_separated }
+    Ranking { order, significant_gap, named, not_separated, undetermined }
 }
 
 #[cfg(test)]
@@ -445,6 +455,60 @@ mod tests {
             let t = targets(None, seed);
             let (_, r) = assess_all(&t);
             assert_eq!(r.named, None, "seed {seed}: {r:?}");
+        }
+    }
+
+    /// A hand-made assessment: χ² and score, with `n` fitted values for `p` parameters.
+    fn made(chi2: f64, score: f64, n: usize, p: usize) -> Assessment {
+        let residual = Residual {
+            condition: 0,
+            observable: Observable::Angle,
+            observed: 1.0,
+            predicted: 0.0,
+            sigma_observed: 1.0,
+            sigma_total: 1.0,
+        };
+        Assessment {
+            fit: Fit { x: vec![0.0; p], chi2, residuals: vec![residual; n] },
+            held_out: Some(Vec::new()),
+            score: Some(score),
+            penalty_parameters: p,
+            determined: n > p,
+        }
+    }
+
+    #[test]
+    fn an_effect_the_data_cannot_determine_is_not_named() {
+        // Two values, a significant gap; the effect (two parameters) scores far better than the
+        // null (one), but two values cannot determine two parameters.
+        let a = [made(30.0, 40.0, 2, 1), made(0.0, 5.0, 2, 2)];
+        let r = rank(&a, 1);
+        assert!(r.significant_gap);
+        assert_eq!(r.named, None, "{r:?}");
+        assert_eq!(r.undetermined, Some(1), "{r:?}");
+        assert_eq!(r.not_separated, vec![1, 0], "{r:?}");
+        // With a third value the same scores name the effect.
+        let a = [made(30.0, 40.0, 3, 1), made(0.0, 5.0, 3, 2)];
+        let r = rank(&a, 1);
+        assert_eq!((r.named, r.undetermined), (Some(1), None), "{r:?}");
+    }
+
+    #[test]
+    fn too_few_values_for_the_effects_name_none() {
+        // Two conditions, one observable each: the null model's one parameter is determined,
+        // an effect's two are not, whatever its held-out score.
+        for (truth, seed) in [(0, 1), (1, 2), (0, 3)] {
+            let t: Vec<Target> = targets(Some(truth), seed)
+                .into_iter()
+                .filter(|t| t.condition < 2 && t.observable == Observable::Angle)
+                .collect();
+            let (a, r) = assess_all(&t);
+            assert!(a[0].determined && !a[1].determined && !a[2].determined);
+            assert_eq!(r.named, None, "truth {truth}: {r:?}");
+            if r.order.first().is_some_and(|&b| b != 0) {
+                assert_eq!(r.undetermined, r.order.first().copied(), "{r:?}");
+                assert_eq!(r.not_separated, r.order, "{r:?}");
+            }
         }
     }
 

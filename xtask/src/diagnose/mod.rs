@@ -17,6 +17,8 @@ pub mod changes;
 pub mod config;
 pub mod effects;
 pub mod fit;
+#[cfg(test)]
+pub mod mock;
 pub mod observations;
 pub mod pipeline;
 pub mod report;
