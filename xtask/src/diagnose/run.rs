@@ -78,15 +78,32 @@ pub fn inputs(config: &DiagnoseConfig, obs: &Observations) -> Vec<ConditionInput
     out
 }
 
+/// Checks that the base scenario can express every condition: each observed one (errors name
+/// the observations file, the condition and the change) and each candidate of the configuration
+/// (errors name the configuration file and the candidate).
+pub fn check_conditions(setup: &Setup, obs: &Observations, config_path: &Path) -> Result<()> {
+    let file = obs.path.as_ref().map_or_else(|| obs.name.clone(), |p| p.display().to_string());
+    for c in &obs.conditions {
+        setup.condition_scenario(&c.name, &c.changes).with_context(|| file.clone())?;
+    }
+    for c in &setup.config.candidates {
+        setup
+            .condition_scenario(&c.name, &c.changes)
+            .with_context(|| format!("{}, field `candidates`", config_path.display()))?;
+    }
+    Ok(())
+}
+
 /// Diagnoses an observations file; writes the report into `options.out`.
 pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
     let started = Instant::now();
     let config = load_config(options)?;
     let obs = observations::load(observations_path)?;
+    let setup = Setup::new(config, &options.config)?;
+    check_conditions(&setup, &obs, &options.config)?;
     // Output and store must be writable before anything is simulated.
     Store::open(&options.out)?;
     let store = Store::open(&options.store)?;
-    let setup = Setup::new(config, &options.config)?;
     let mut jobs = JobList::default();
     let plan = Plan::new(&setup, &inputs(&setup.config, &obs), &mut jobs)?;
     let stored = jobs.jobs.iter().filter(|j| store.contains(&j.key)).count();
@@ -107,4 +124,63 @@ pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
     let wall = started.elapsed().as_secs_f64();
     report::write(&options.out, &setup, &plan, &values, &diagnosis, &obs, wall)?;
     Ok(diagnosis)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::mock;
+    use crate::diagnose::observations::{check, parse};
+
+    fn observations(changes: &str) -> Result<Observations> {
+        let text = format!(
+            "ObservationsFile(name: \"t\", conditions: [(name: \"odd\", changes: [{changes}], \
+             measured: (angle: Summary(unit: \"deg\", mean: 40.0, sd: 1.0, n: 3)))])"
+        );
+        let mut obs = check(&parse(&text, "odd.ron")?, Path::new("."))?;
+        obs.path = Some(PathBuf::from("odd.ron"));
+        Ok(obs)
+    }
+
+    fn error(setup: &Setup, changes: &str) -> Result<String> {
+        let obs = observations(changes)?;
+        Ok(match check_conditions(setup, &obs, Path::new(mock::CONFIG_PATH)) {
+            Ok(()) => String::new(),
+            Err(e) => format!("{e:#}"),
+        })
+    }
+
+    #[test]
+    fn conditions_the_scenario_cannot_express_are_named() -> Result<()> {
+        let setup = mock::setup_from(mock::CONFIG)?;
+        assert_eq!(error(&setup, "OutletHeight(0.1)")?, "");
+        for (changes, says) in [
+            // A pair of materials the scenario does not have.
+            (r#"Friction("stalk", "glass", 0.4)"#, "no pair (stalk, glass)"),
+            // A field that does not exist.
+            (r#"Set(path: "rig.outlet_heigth", value: 0.1)"#, "no field `outlet_heigth`"),
+            // A drop height once the funnel is gone.
+            ("Rig(LiftedCylinder(diameter: 0.08, height: 0.1)), OutletHeight(0.05)", "no funnel"),
+            // A value of the wrong type for its field.
+            (r#"Set(path: "factory.count", value: "many")"#, "valid scenario"),
+        ] {
+            let e = error(&setup, changes)?;
+            assert!(e.starts_with("odd.ron: condition `odd`: change"), "{changes}: {e}");
+            assert!(e.contains(says), "{changes}: {e}");
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn candidates_the_scenario_cannot_express_name_the_configuration() -> Result<()> {
+        let text = mock::CONFIG.replace(
+            "effects: [",
+            r#"candidates: [(name: "wet", changes: [Cohesion("stalk", "clay", 100.0)])], effects: ["#,
+        );
+        let setup = mock::setup_from(&text)?;
+        let e = error(&setup, "")?;
+        assert!(e.contains("mock.ron, field `candidates`: condition `wet`"), "{e}");
+        assert!(e.contains("no pair (stalk, clay)"), "{e}");
+        Ok(())
+    }
 }
