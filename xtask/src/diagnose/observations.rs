@@ -302,6 +302,12 @@ pub fn convert(q: &Quantity, dimension: Dimension, what: &str) -> Result<Observe
         | Quantity::Summary { unit, .. } => unit,
     };
     let f = dimension.factor(unit).map_err(|e| anyhow::anyhow!("{what}: {e}"))?;
+    let (Quantity::Values { uncertainty, .. }
+    | Quantity::PerAzimuth { uncertainty, .. }
+    | Quantity::Summary { uncertainty, .. }) = q;
+    if !uncertainty.is_finite() {
+        bail!("{what}: the uncertainty {uncertainty} is not finite");
+    }
     match q {
         Quantity::Values { values, uncertainty, .. } => {
             if values.is_empty() {
@@ -581,6 +587,56 @@ mod tests {
                 .unwrap_err()
         );
         assert!(e.contains("condition `funnel`, field `height`") && e.contains("an angle"), "{e}");
+    }
+
+    fn check_error(text: &str) -> String {
+        match parse(text, "bad.ron").and_then(|f| check(&f, Path::new("."))) {
+            Ok(_) => String::new(),
+            Err(e) => format!("{e:#}"),
+        }
+    }
+
+    #[test]
+    fn every_mismatched_unit_names_its_condition_and_field() {
+        for (from, to, field, says) in [
+            ("unit: \"deg\", values: [[50.0", "unit: \"mm\", values: [[50.0", "angle", "a length"),
+            ("unit: \"g\", mean: 6.0", "unit: \"mm\", mean: 6.0", "mass", "a length"),
+            ("(unit: \"mm\", radii:", "(unit: \"g\", radii:", "profiles`, repeat 1", "a mass"),
+            ("unit: \"deg\", values: [[50.0", "unit: \"inch\", values: [[50.0", "angle", "`inch`"),
+        ] {
+            let bad = GOOD.replace(from, to);
+            assert_ne!(bad, GOOD, "{from}");
+            let e = check_error(&bad);
+            assert!(e.contains(&format!("condition `funnel`, field `{field}")), "{field}: {e}");
+            assert!(e.contains(says), "{field}: {e}");
+        }
+        let timed = GOOD.replace(
+            "measured: (",
+            "measured: (discharge_time: Values(unit: \"deg\", values: [3.0]), ",
+        );
+        let e = check_error(&timed);
+        assert!(e.contains("field `discharge_time`") && e.contains("a time"), "{e}");
+    }
+
+    #[test]
+    fn a_unit_error_read_from_a_file_names_the_file() -> Result<()> {
+        let dir = std::env::temp_dir().join(format!("observations-units-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let path = dir.join("units.ron");
+        std::fs::write(&path, GOOD.replace("unit: \"g\"", "unit: \"deg\""))?;
+        let e = format!("{:#}", load(&path).unwrap_err());
+        assert!(e.starts_with(&path.display().to_string()), "{e}");
+        assert!(e.contains("condition `funnel`, field `mass`") && e.contains("a mass"), "{e}");
+        std::fs::remove_dir_all(&dir)?;
+        Ok(())
+    }
+
+    #[test]
+    fn a_non_finite_uncertainty_is_named() {
+        let bad = GOOD.replace("uncertainty: 0.5", "uncertainty: NaN");
+        assert_ne!(bad, GOOD);
+        let e = check_error(&bad);
+        assert!(e.contains("field `height`: the uncertainty NaN is not finite"), "{e}");
     }
 
     #[test]
