@@ -9,8 +9,14 @@
 //!   its path);
 //! - [`effects`]: the library of candidate unmodelled effects;
 //! - [`config`]: the diagnosis configuration;
+//! - [`pipeline`]: the models, their designed simulations per condition, running and measuring
+//!   them;
 //! - [`surrogate`]: response surfaces per condition and observable;
-//! - [`fit`]: weighted least squares of the parameters, held-out scores, ranking.
+//! - [`fit`]: weighted least squares of the parameters, held-out scores, ranking;
+//! - [`analysis`]: the budget, where the gap lies, the effects, the next measurement, findings;
+//! - [`report`]: `report.md`, `summary.json`, `designs.csv`, plots;
+//! - [`run`]: one observations file end to end; [`selftest`]: synthetic tests with a known
+//!   effect; [`synthetic`]: simulated piles written as observations.
 
 pub mod analysis;
 pub mod changes;
