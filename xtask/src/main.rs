@@ -6,7 +6,9 @@
 mod calibration;
 mod diagnose;
 mod executor;
+mod markdown;
 mod plots;
+mod ron_file;
 mod store;
 mod tasks;
 

@@ -248,20 +248,17 @@ pub struct Observations {
     pub path: Option<PathBuf>,
 }
 
-/// Parses RON text (errors with `path:line:column`).
+/// Parses RON text (errors with `path:line:column`), for tests that need no file; [`load`]
+/// reads a file the same way.
+#[cfg(test)]
 pub fn parse(text: &str, path: &str) -> Result<ObservationsFile> {
-    let options =
-        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    options.from_str(text).map_err(|e| {
-        anyhow::anyhow!("{path}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code)
-    })
+    crate::ron_file::parse(text, path, &crate::ron_file::implicit_some())
 }
 
 /// Reads and checks an observations file.
 pub fn load(path: &Path) -> Result<Observations> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading the observations file {}", path.display()))?;
-    let file = parse(&text, &path.display().to_string())?;
+    let file: ObservationsFile =
+        crate::ron_file::load(path, "observations file", &crate::ron_file::implicit_some())?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut obs = check(&file, dir).with_context(|| path.display().to_string())?;
     obs.path = Some(path.to_path_buf());
@@ -305,6 +302,12 @@ pub fn convert(q: &Quantity, dimension: Dimension, what: &str) -> Result<Observe
         | Quantity::Summary { unit, .. } => unit,
     };
     let f = dimension.factor(unit).map_err(|e| anyhow::anyhow!("{what}: {e}"))?;
+    let (Quantity::Values { uncertainty, .. }
+    | Quantity::PerAzimuth { uncertainty, .. }
+    | Quantity::Summary { uncertainty, .. }) = q;
+    if !uncertainty.is_finite() {
+        bail!("{what}: the uncertainty {uncertainty} is not finite");
+    }
     match q {
         Quantity::Values { values, uncertainty, .. } => {
             if values.is_empty() {
@@ -584,6 +587,56 @@ mod tests {
                 .unwrap_err()
         );
         assert!(e.contains("condition `funnel`, field `height`") && e.contains("an angle"), "{e}");
+    }
+
+    fn check_error(text: &str) -> String {
+        match parse(text, "bad.ron").and_then(|f| check(&f, Path::new("."))) {
+            Ok(_) => String::new(),
+            Err(e) => format!("{e:#}"),
+        }
+    }
+
+    #[test]
+    fn every_mismatched_unit_names_its_condition_and_field() {
+        for (from, to, field, says) in [
+            ("unit: \"deg\", values: [[50.0", "unit: \"mm\", values: [[50.0", "angle", "a length"),
+            ("unit: \"g\", mean: 6.0", "unit: \"mm\", mean: 6.0", "mass", "a length"),
+            ("(unit: \"mm\", radii:", "(unit: \"g\", radii:", "profiles`, repeat 1", "a mass"),
+            ("unit: \"deg\", values: [[50.0", "unit: \"inch\", values: [[50.0", "angle", "`inch`"),
+        ] {
+            let bad = GOOD.replace(from, to);
+            assert_ne!(bad, GOOD, "{from}");
+            let e = check_error(&bad);
+            assert!(e.contains(&format!("condition `funnel`, field `{field}")), "{field}: {e}");
+            assert!(e.contains(says), "{field}: {e}");
+        }
+        let timed = GOOD.replace(
+            "measured: (",
+            "measured: (discharge_time: Values(unit: \"deg\", values: [3.0]), ",
+        );
+        let e = check_error(&timed);
+        assert!(e.contains("field `discharge_time`") && e.contains("a time"), "{e}");
+    }
+
+    #[test]
+    fn a_unit_error_read_from_a_file_names_the_file() -> Result<()> {
+        let dir = std::env::temp_dir().join(format!("observations-units-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let path = dir.join("units.ron");
+        std::fs::write(&path, GOOD.replace("unit: \"g\"", "unit: \"deg\""))?;
+        let e = format!("{:#}", load(&path).unwrap_err());
+        assert!(e.starts_with(&path.display().to_string()), "{e}");
+        assert!(e.contains("condition `funnel`, field `mass`") && e.contains("a mass"), "{e}");
+        std::fs::remove_dir_all(&dir)?;
+        Ok(())
+    }
+
+    #[test]
+    fn a_non_finite_uncertainty_is_named() {
+        let bad = GOOD.replace("uncertainty: 0.5", "uncertainty: NaN");
+        assert_ne!(bad, GOOD);
+        let e = check_error(&bad);
+        assert!(e.contains("field `height`: the uncertainty NaN is not finite"), "{e}");
     }
 
     #[test]
