@@ -836,6 +836,8 @@ fn a_funnel_pour_forms_a_pile_and_resumes_bit_for_bit_on_another_thread_count() 
         full.inserted as f64 * 1000.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.0025f64.powi(3);
     assert!(pile.mass_on_plate + full.removed_mass <= inserted_mass * (1.0 + 1e-12));
     assert!(pile.mass_on_plate > 0.8 * inserted_mass);
+    // Spheres flow freely through this funnel: none is left above its outlet.
+    assert_eq!(pile.mass_in_funnel, 0.0);
     // 300 rolling-resistant spheres make a low heap, a few layers high; LIGGGHTS gave 19°–30° for
     // 4000 of them (peer-runs.md). A sensible range for this small pile: 8°–35°, and more than
     // one and a half sphere diameters high (a heap, not a monolayer).

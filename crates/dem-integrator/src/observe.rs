@@ -1,7 +1,9 @@
 //! Observables of a pile on a round plate, computed from particle positions.
 //!
 //! With the plate's face at `z₀` and radius `R`, a body is *on the plate* when its centre of mass
-//! is above `z₀ − r_max` and within `R` of the axis. Then:
+//! is above `z₀ − r_max` and within `R` of the axis, and below the funnel's outlet when the rig
+//! has a funnel (what stays in the funnel is reported apart, as `mass_in_funnel`: a funnel that
+//! arches or clogs leaves no valid pile). Then:
 //! - **mass on the plate**: the sum of their masses;
 //! - **pile height**: the highest sphere top `z + r − z₀` among their spheres;
 //! - **base radius**: the radius around the axis that holds 95 % of their mass (the outermost
@@ -31,6 +33,9 @@ pub struct PileObservables {
     pub bodies_on_plate: usize,
     /// Mass on the plate (kg).
     pub mass_on_plate: f64,
+    /// Mass of the bodies whose centre is above the funnel's outlet (kg): a clogged funnel.
+    #[serde(default)]
+    pub mass_in_funnel: f64,
     /// Pile height above the plate (m).
     pub pile_height: f64,
     /// Radius holding 95 % of the mass on the plate (m).
@@ -50,22 +55,37 @@ pub struct PileObservables {
     pub profile_heights: Vec<Vec<f64>>,
 }
 
-/// Measures the pile on a plate at `plate_z` of radius `plate_radius`.
+/// Where a pile is measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plate {
+    /// Height of the plate's face (m).
+    pub z: f64,
+    /// Plate radius (m).
+    pub radius: f64,
+    /// Height of the funnel's outlet (m), if there is a funnel.
+    pub funnel_outlet_z: Option<f64>,
+}
+
+/// Measures the pile on `plate`.
 pub fn observe_pile<L: ContactLaw>(
     world: &World<L>,
-    plate_z: f64,
-    plate_radius: f64,
+    plate: Plate,
     bins: usize,
     azimuths: usize,
 ) -> PileObservables {
+    let Plate { z: plate_z, radius: plate_radius, funnel_outlet_z } = plate;
     let bins = bins.max(1);
     let azimuths = azimuths.max(1);
     let r_max = world.spheres().map(|s| s.radius).fold(0.0, f64::max);
+    let outlet = funnel_outlet_z.unwrap_or(f64::INFINITY);
+    let in_funnel = |p: &nalgebra::Vector3<f64>| p.z > outlet;
+    let mass_in_funnel: f64 =
+        world.bodies().filter(|b| in_funnel(&b.position())).map(|b| b.mass()).sum();
     let on_plate: Vec<bool> = world
         .bodies()
         .map(|b| {
             let p = b.position();
-            p.z > plate_z - r_max && p.x.hypot(p.y) <= plate_radius
+            p.z > plate_z - r_max && p.x.hypot(p.y) <= plate_radius && !in_funnel(&p)
         })
         .collect();
     let index_of_id: std::collections::HashMap<u64, usize> =
@@ -137,6 +157,7 @@ pub fn observe_pile<L: ContactLaw>(
         plate_radius,
         bodies_on_plate: on_plate.iter().filter(|x| **x).count(),
         mass_on_plate: mass,
+        mass_in_funnel,
         pile_height: height,
         base_radius,
         geometric_angle_deg: (base_radius > 0.0)

@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 use crate::factory::{
     Factory, FactoryConfig, FactoryState, InsertionRegion, ParticleType, SizeDistribution,
 };
-use crate::observe::{PileObservables, observe_pile, rms_speed};
+use crate::observe::{PileObservables, Plate, observe_pile, rms_speed};
 use crate::output::{write_atomically, write_csv, write_vtu};
 use crate::{Domain, EngineError, ParticleTemplate, World, WorldConfig};
 
@@ -759,6 +759,7 @@ impl LoadedScenario {
                         })
                         .collect(),
                     plate: Some((rig.plate_z(), rig.plate_radius())),
+                    funnel_outlet_z: funnel.map(|_| rig.plate_z() + *outlet_height),
                     sink_below: Some(*sink_below),
                     lift: lifted_cylinder.map(|c| (c.lift_speed, c.height)),
                     top,
@@ -777,6 +778,7 @@ impl LoadedScenario {
                 Ok(RigBuild {
                     walls: vec![("box".into(), Box::new(b) as Box<dyn Wall>, false)],
                     plate: Some((min.2, (max.0 - min.0).min(max.1 - min.1) / 2.0)),
+                    funnel_outlet_z: None,
                     sink_below: None,
                     lift: None,
                     top: max.2,
@@ -790,6 +792,7 @@ impl LoadedScenario {
 struct RigBuild {
     walls: Vec<(String, Box<dyn Wall>, bool)>,
     plate: Option<(f64, f64)>,
+    funnel_outlet_z: Option<f64>,
     sink_below: Option<f64>,
     lift: Option<(f64, f64)>,
     top: f64,
@@ -1108,6 +1111,7 @@ pub fn build<L: ContactLaw>(
         factory,
         RigInfo {
             plate: rig.plate,
+            funnel_outlet_z: rig.funnel_outlet_z,
             lift: rig.lift.zip(lifted).map(|((speed, height), wall)| (wall, speed, height)),
         },
     ))
@@ -1118,6 +1122,9 @@ pub fn build<L: ContactLaw>(
 pub struct RigInfo {
     /// Plate face height and radius (m).
     pub plate: Option<(f64, f64)>,
+    /// Height of the funnel's outlet (m), if the rig has a funnel: bodies above it are in the
+    /// funnel, not on the pile.
+    pub funnel_outlet_z: Option<f64>,
     /// Lifted cylinder: wall index, speed (m/s), height (m).
     pub lift: Option<(usize, f64, f64)>,
 }
@@ -1265,7 +1272,10 @@ fn run_with_law<L: ContactLaw + 'static>(
     files.push("final.vtu".into());
     let pile = rig
         .plate
-        .map(|(z, r)| observe_pile(&world, z, r, s.outputs.profile_bins, s.outputs.azimuths));
+        .map(|(z, r)| {
+            let plate = Plate { z, radius: r, funnel_outlet_z: rig.funnel_outlet_z };
+            observe_pile(&world, plate, s.outputs.profile_bins, s.outputs.azimuths)
+        });
     let (removed, removed_mass) = world.removed();
     let result = RunResult {
         scenario: s.name.clone(),
