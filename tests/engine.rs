@@ -856,7 +856,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 #[test]
 fn results_change_only_with_the_engine_revision() {
-    // The ball-count study's 7-ball straw pour (HSCM, funnel, plate) for 0.3 s: enough
+    // A frozen copy of the ball-count study's 7-ball straw pour (HSCM, funnel, plate) for 0.3 s: enough
     // insertions, contacts and wall hits that any change to the time-step rule, the force sums
     // or a law shows in the bits. When this fails after a deliberate change, bump
     // `dem_integrator::ENGINE_REVISION` (stored calibration results are keyed on it) and record

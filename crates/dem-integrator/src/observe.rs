@@ -79,8 +79,11 @@ pub fn observe_pile<L: ContactLaw>(
     let r_max = world.spheres().map(|s| s.radius).fold(0.0, f64::max);
     let outlet = funnel_outlet_z.unwrap_or(f64::INFINITY);
     let in_funnel = |p: &nalgebra::Vector3<f64>| p.z > outlet;
-    let mass_in_funnel: f64 =
-        world.bodies().filter(|b| in_funnel(&b.position())).map(|b| b.mass()).sum();
+    let mass_in_funnel: f64 = world
+        .bodies()
+        .filter(|b| in_funnel(&b.position()))
+        .map(|b| b.mass())
+        .fold(0.0, |a, m| a + m);
     let on_plate: Vec<bool> = world
         .bodies()
         .map(|b| {

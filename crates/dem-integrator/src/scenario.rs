@@ -1270,12 +1270,10 @@ fn run_with_law<L: ContactLaw + 'static>(
     // The settled state for ParaView, whatever the snapshot interval.
     write_vtu(&world, &options.out_dir.join("final.vtu"))?;
     files.push("final.vtu".into());
-    let pile = rig
-        .plate
-        .map(|(z, r)| {
-            let plate = Plate { z, radius: r, funnel_outlet_z: rig.funnel_outlet_z };
-            observe_pile(&world, plate, s.outputs.profile_bins, s.outputs.azimuths)
-        });
+    let pile = rig.plate.map(|(z, r)| {
+        let plate = Plate { z, radius: r, funnel_outlet_z: rig.funnel_outlet_z };
+        observe_pile(&world, plate, s.outputs.profile_bins, s.outputs.azimuths)
+    });
     let (removed, removed_mass) = world.removed();
     let result = RunResult {
         scenario: s.name.clone(),
