@@ -22,8 +22,13 @@
 //!
 //! # Time step
 //! The stable step is `safety_factor × min critical step`, the minimum taken over every pair of
-//! materials present (particles and walls) with the smallest sphere radius and lightest body of each
-//! material (see [`World::critical_time_step`]). The default safety factor is 0.2: 20 % of the
+//! materials present (particles and walls) with the smallest sphere radius and the smallest
+//! *contact mass* of each material (see [`World::critical_time_step`]). The contact mass of a
+//! template ([`ParticleTemplate::contact_mass`]) is what one contact of unit stiffness sees when
+//! the body lies on a plane through every sphere that touches it at once, lever arms included:
+//! the body's mass for a single sphere, about `m / N` for a row or a sheet of `N` spheres. Using
+//! the whole clump mass instead (revision 1) made the step `√N` too long for multi-sphere clumps,
+//! and their piles depended on the step (VALIDATION E18). The default safety factor is 0.2: 20 % of the
 //! Rayleigh time for Hertzian laws, the usual recommendation in EDEM's and LIGGGHTS' documentation
 //! (the Rayleigh wave must not cross a particle in one step), and 20 % of `π √(m*/k)` for linear
 //! springs, which keeps at least 15 steps per contact. A user step above the stable one is refused.
