@@ -856,12 +856,13 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 #[test]
 fn results_change_only_with_the_engine_revision() {
-    // A frozen copy of the ball-count study's 7-ball straw pour (HSCM, funnel, plate) for 0.3 s: enough
-    // insertions, contacts and wall hits that any change to the time-step rule, the force sums
+    // A frozen copy of the ball-count study's 7-ball straw pour (HSCM, funnel, plate) for 0.3 s:
+    // enough insertions, contacts and wall hits that any change to the time-step rule, the force sums
     // or a law shows in the bits. When this fails after a deliberate change, bump
     // `dem_integrator::ENGINE_REVISION` (stored calibration results are keyed on it) and record
     // the new fingerprint here.
-    let mut loaded = LoadedScenario::from_file(&data_path("scenarios/ball-count-7.ron")).unwrap();
+    let frozen = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fingerprint.scenario.ron");
+    let mut loaded = LoadedScenario::from_file(&frozen).unwrap();
     loaded.scenario.time.max_time = 0.3;
     let out = std::env::temp_dir().join(format!("peanut-dem-revision-{}", std::process::id()));
     let options = RunOptions { threads: 2, out_dir: out.clone(), resume: false, stop_at: None };
