@@ -36,7 +36,8 @@
 /// The revision of the engine's results: bumped by every change that alters what a scenario
 /// simulates to (the time-step rule, the order of force sums, a law's equations), so that stored
 /// results of an older engine are recomputed rather than reused. A fingerprint test
-/// (`tests/tests/engine_revision.rs`) fails when results change without a bump.
+/// (`results_change_only_with_the_engine_revision` in `tests/engine.rs`) fails when results
+/// change without a bump.
 ///
 /// Revision 2: the critical step uses each template's contact mass (issue #5, VALIDATION E18).
 pub const ENGINE_REVISION: u32 = 2;

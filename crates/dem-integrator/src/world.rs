@@ -529,7 +529,7 @@ impl<L: ContactLaw> World<L> {
             config,
             dt,
             critical_dt: critical,
-            critical_pair: critical_pair.clone(),
+            critical_pair,
             material_names: names,
             n_materials: n,
             pair_table,
