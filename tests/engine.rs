@@ -877,7 +877,7 @@ fn results_change_only_with_the_engine_revision() {
     let _ = std::fs::remove_dir_all(&out);
     assert_eq!(
         fingerprint,
-        (2, 4549, 12_930_389_437_228_711_501),
+        (3, 4549, 12_930_389_437_228_711_501),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

@@ -40,7 +40,9 @@
 /// change without a bump.
 ///
 /// Revision 2: the critical step uses each template's contact mass (issue #5, VALIDATION E18).
-pub const ENGINE_REVISION: u32 = 2;
+/// Revision 3: Hertz–Mindlin's step against a wall takes the particle material's Rayleigh time
+/// only, not the wall's (VALIDATION E21). HSCM and Hooke results are unchanged.
+pub const ENGINE_REVISION: u32 = 3;
 
 mod checkpoint;
 pub mod decks;

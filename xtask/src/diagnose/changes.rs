@@ -21,7 +21,10 @@ use dem_integrator::scenario::{
 use serde::{Deserialize, Serialize};
 
 /// One change of a test condition against the base scenario (values in SI units).
+///
+/// A misspelt field inside a struct variant (`Set`) is an error, not silently ignored.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Change {
     /// Height of the funnel outlet above the plate (m): the drop height of a poured test.
     OutletHeight(f64),
@@ -55,8 +58,10 @@ pub enum Change {
     },
 }
 
-/// A rig that replaces the base scenario's.
+/// A rig that replaces the base scenario's. Unknown fields are an error: a misspelt optional
+/// field (`lift_sped`) would otherwise silently fall back to its default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum RigChange {
     /// A funnel pour (the lifted cylinder, if any, is removed; the factory keeps its region).
     Funnel {
@@ -508,8 +513,9 @@ mod tests {
     fn named_changes_change_what_they_say() -> Result<()> {
         let b = base();
         let s = apply_all(&b, &[Change::FilmRatio(0.05)], "f")?;
-        let film = s.factory.types[1].ratio;
-        assert!((film / (film + 300.0) - 0.05).abs() < 1e-12);
+        let (straw, film) = (s.factory.types[0].ratio, s.factory.types[1].ratio);
+        assert_eq!(straw, b.factory.types[0].ratio, "the straws' ratio is kept");
+        assert!((film / (film + straw) - 0.05).abs() < 1e-12);
         let s = apply_all(
             &b,
             &[Change::Rig(RigChange::LiftedCylinder {

@@ -79,8 +79,10 @@ pub struct Measured {
     pub photos: Vec<Vec<String>>,
 }
 
-/// A measured quantity with its unit.
+/// A measured quantity with its unit. Unknown fields are an error: a misspelt `uncertainty`
+/// would otherwise silently read as 0.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Quantity {
     /// One value per repeat.
     Values {
@@ -646,5 +648,26 @@ mod tests {
         let line = bad.lines().position(|l| l.contains("OutletHieght")).map_or(0, |i| i + 1);
         assert!(e.starts_with(&format!("bad.ron:{line}:")), "{e}");
         assert!(e.contains("OutletHieght"), "{e}");
+    }
+
+    /// A misspelt field inside a quantity, a `Set` change or a rig change must not be dropped
+    /// silently (it would leave an uncertainty at 0 or a lift speed at its default).
+    #[test]
+    fn misspelt_fields_inside_variants_are_errors_with_their_line() {
+        let rig = GOOD.replace(
+            "OutletHeight(0.1), ",
+            "Rig(LiftedCylinder(diameter: 0.1, height: 0.1, lift_sped: 0.01)), ",
+        );
+        for (bad, word) in [
+            (GOOD.replace("uncertainty: 0.5", "uncertanity: 0.5"), "uncertanity"),
+            (GOOD.replace("n: 3)", "n: 3, sdev: 0.1)"), "sdev"),
+            (GOOD.replace("value: 2.0)", "value: 2.0, vaule: 1.0)"), "vaule"),
+            (rig, "lift_sped"),
+        ] {
+            let e = format!("{:#}", parse(&bad, "bad.ron").unwrap_err());
+            let line = bad.lines().position(|l| l.contains(word)).map_or(0, |i| i + 1);
+            assert!(e.starts_with(&format!("bad.ron:{line}:")), "{word}: {e}");
+            assert!(e.contains(word), "{word}: {e}");
+        }
     }
 }
