@@ -66,6 +66,9 @@ pub trait ContactLaw: Send + Sync {
     fn name(&self) -> &'static str;
 
     /// Mixes two materials and their pair coefficients into the constants this law needs.
+    /// For a particle–wall pair the engine passes the particle's material as `a` and the wall's
+    /// as `b`, and later calls [`critical_time_step`](Self::critical_time_step) with the
+    /// particle as body *i*.
     ///
     /// # Errors
     /// [`ParamError`] naming the offending parameter and its allowed range.

@@ -57,7 +57,8 @@ pub trait NormalModel: Copy + Send + Sync + Debug + 'static {
     /// The name under which the model is registered, e.g. `"hscm"`.
     const NAME: &'static str;
 
-    /// Mixes two materials and the pair coefficients.
+    /// Mixes two materials and the pair coefficients (against a wall: the particle's material
+    /// first, as [`ContactLaw::pair`](crate::ContactLaw::pair) documents).
     ///
     /// # Errors
     /// [`ParamError`] naming the offending parameter and its range.

@@ -33,6 +33,10 @@ pub struct PileObservables {
     pub bodies_on_plate: usize,
     /// Mass on the plate (kg).
     pub mass_on_plate: f64,
+    /// Height of the funnel's outlet (m), if the rig has a funnel: bodies above it are in the
+    /// funnel, not the pile (an image measurement crops there too).
+    #[serde(default)]
+    pub funnel_outlet_z: Option<f64>,
     /// Mass of the bodies whose centre is above the funnel's outlet (kg): a clogged funnel.
     #[serde(default)]
     pub mass_in_funnel: f64,
@@ -160,6 +164,7 @@ pub fn observe_pile<L: ContactLaw>(
         plate_radius,
         bodies_on_plate: on_plate.iter().filter(|x| **x).count(),
         mass_on_plate: mass,
+        funnel_outlet_z,
         mass_in_funnel,
         pile_height: height,
         base_radius,

@@ -138,16 +138,6 @@ impl BaseScenario {
 /// results of an older engine are not mistaken for this one's.
 const ENGINE_VERSION: (&str, u32) = (env!("CARGO_PKG_VERSION"), dem_integrator::ENGINE_REVISION);
 
-/// The height above which spheres belong to the funnel, not the pile: the outlet of a repose rig.
-pub fn funnel_outlet_z(scenario: &Scenario) -> Option<f64> {
-    match &scenario.rig {
-        dem_integrator::scenario::RigSpec::Repose { funnel: Some(_), outlet_height, .. } => {
-            Some(*outlet_height)
-        }
-        _ => None,
-    }
-}
-
 /// Makes a job of a derived scenario.
 pub fn job(label: String, scenario: Scenario) -> Result<PileJob> {
     let key = Store::key_of(&(ENGINE_VERSION, &scenario))?;
@@ -254,10 +244,10 @@ pub fn measure(
     let key = job.key.as_str();
     let pile =
         result.pile.as_ref().context("the scenario's rig has no plate to measure a pile on")?;
-    // Spheres still in the funnel (a clogged outlet) are not part of the pile.
-    let ceiling = funnel_outlet_z(&job.scenario).map_or(f64::INFINITY, |z| pile.plate_z + z);
+    // Spheres still in the funnel (a clogged outlet) are not part of the pile: the engine
+    // reports the outlet and the mass above it.
+    let ceiling = pile.funnel_outlet_z.unwrap_or(f64::INFINITY);
     let all = final_spheres(dir)?;
-    let in_funnel = all.iter().filter(|s| s.centre[2] >= ceiling).count();
     let spheres: Vec<Sphere> = all
         .into_iter()
         .filter(|s| {
@@ -268,7 +258,7 @@ pub fn measure(
         })
         .collect();
     let apex = spheres.iter().map(|s| s.centre[2] + s.radius).fold(f64::NEG_INFINITY, f64::max);
-    let blocked = in_funnel > 0 || apex > ceiling - 0.01;
+    let blocked = pile.mass_in_funnel > 0.0 || apex > ceiling - 0.01;
     if spheres.is_empty() {
         bail!("no spheres on the plate: nothing to measure");
     }
