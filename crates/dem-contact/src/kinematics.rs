@@ -24,6 +24,11 @@ impl BodyPair {
         Self { radius_i: radius, radius_j: f64::INFINITY, mass_i: mass, mass_j: f64::INFINITY }
     }
 
+    /// Whether body *j* is a wall (infinite radius or mass, as [`Self::against_wall`] builds).
+    pub fn j_is_wall(&self) -> bool {
+        self.radius_j.is_infinite() || self.mass_j.is_infinite()
+    }
+
     /// Effective radius `R* = (1/Ri + 1/Rj)^-1` (m); `Ri` for a wall.
     #[inline(always)]
     pub fn effective_radius(&self) -> f64 {

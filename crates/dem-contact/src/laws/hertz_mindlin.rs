@@ -80,7 +80,7 @@ impl NormalModel for HertzMindlin {
 
     fn critical_time_step(&self, pair: &HertzMindlinPair, bodies: &BodyPair) -> f64 {
         let [rayleigh_a, rayleigh_b] = pair.rayleigh_time_per_radius;
-        let against_wall = bodies.radius_j.is_infinite() || bodies.mass_j.is_infinite();
+        let against_wall = bodies.j_is_wall();
         // A rigid particle on a deformable wall has no Rayleigh time of its own: the wall's is
         // the only scale left.
         let (per_radius, density) = if against_wall && rayleigh_a.is_finite() {
@@ -150,12 +150,18 @@ mod tests {
         }
     }
 
-    #[test]
-    fn against_a_wall_only_the_particle_material_sets_the_step() -> Result<(), ParamError> {
+    /// The study's straw (G 1 MPa) and steel (G 79 GPa), their pair in that order, and a 2.5 mm
+    /// sphere radius.
+    fn straw_steel() -> Result<(Material, Material, HertzMindlinPair, f64), ParamError> {
         let straw = Material::from_shear_modulus(300.0, 1.0e6, 0.35);
         let steel = Material::from_shear_modulus(7800.0, 7.9e10, 0.3);
-        let r = 0.0025;
         let pair = HertzMindlin.pair(&straw, &steel, &coefficients())?;
+        Ok((straw, steel, pair, 0.0025))
+    }
+
+    #[test]
+    fn against_a_wall_only_the_particle_material_sets_the_step() -> Result<(), ParamError> {
+        let (straw, steel, pair, r) = straw_steel()?;
         let wall = BodyPair::against_wall(r, solid_sphere_mass(&straw, r));
         let dt = HertzMindlin.critical_time_step(&pair, &wall);
         // Same formula, same inputs: only rounding separates them.
@@ -167,10 +173,7 @@ mod tests {
 
     #[test]
     fn between_particles_the_faster_material_sets_the_step() -> Result<(), ParamError> {
-        let straw = Material::from_shear_modulus(300.0, 1.0e6, 0.35);
-        let steel = Material::from_shear_modulus(7800.0, 7.9e10, 0.3);
-        let r = 0.0025;
-        let pair = HertzMindlin.pair(&straw, &steel, &coefficients())?;
+        let (straw, steel, pair, r) = straw_steel()?;
         let bodies = BodyPair {
             radius_i: r,
             radius_j: r,
@@ -186,10 +189,7 @@ mod tests {
 
     #[test]
     fn a_light_clump_sphere_on_a_wall_steps_shorter_by_root_mass() -> Result<(), ParamError> {
-        let straw = Material::from_shear_modulus(300.0, 1.0e6, 0.35);
-        let steel = Material::from_shear_modulus(7800.0, 7.9e10, 0.3);
-        let r = 0.0025;
-        let pair = HertzMindlin.pair(&straw, &steel, &coefficients())?;
+        let (straw, _, pair, r) = straw_steel()?;
         let quarter = BodyPair::against_wall(r, solid_sphere_mass(&straw, r) / 4.0);
         let dt = HertzMindlin.critical_time_step(&pair, &quarter);
         assert!((dt / (rayleigh(&straw, r) / 2.0) - 1.0).abs() < 1e-12, "{dt}");
