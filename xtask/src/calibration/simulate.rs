@@ -232,8 +232,23 @@ pub fn final_spheres(dir: &Path) -> Result<Vec<Sphere>> {
     Ok(spheres)
 }
 
+/// Why a finished pile has no image angle: the pile itself (nothing on the plate, or no view with
+/// enough edge pixels on both flanks), not the files or the settings. Callers that can go on
+/// without the angle find it with `anyhow::Error::downcast_ref`.
+#[derive(Debug)]
+pub struct Unmeasurable(pub String);
+
+impl std::fmt::Display for Unmeasurable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Unmeasurable {}
+
 /// Measures a settled pile: silhouettes from `azimuths` directions through dem-repose, and the
-/// geometric angle from the surface spheres. Overlays go to `overlay_dir` when given.
+/// geometric angle from the surface spheres. Overlays go to `overlay_dir` when given. A pile
+/// that cannot be measured fails with an [`Unmeasurable`] error.
 pub fn measure(
     job: &PileJob,
     result: &RunResult,
@@ -260,7 +275,7 @@ pub fn measure(
     let apex = spheres.iter().map(|s| s.centre[2] + s.radius).fold(f64::NEG_INFINITY, f64::max);
     let blocked = pile.mass_in_funnel > 0.0 || apex > ceiling - 0.01;
     if spheres.is_empty() {
-        bail!("no spheres on the plate: nothing to measure");
+        return Err(Unmeasurable("no spheres on the plate: nothing to measure".into()).into());
     }
     let band =
         Band::new(m.band.0, m.band.1).map_err(|e| anyhow::anyhow!("measurement band: {e}"))?;
@@ -318,7 +333,11 @@ pub fn measure(
         }
     }
     if azimuth_angles_deg.is_empty() {
-        bail!("no silhouette of the pile could be measured: {}", failures.join("; "));
+        return Err(Unmeasurable(format!(
+            "no silhouette of the pile could be measured: {}",
+            failures.join("; ")
+        ))
+        .into());
     }
     let geometric = geometric_angle(
         &spheres,

@@ -11,7 +11,10 @@
 //! - *Stochastic*: the repeat scatter of the simulations at the calibrated optimum (the
 //!   `replicates`), pooled over conditions (pure error).
 //! - *Surrogate*: each surrogate's prediction variance (see [`super::surrogate`]), and at the
-//!   optimum its difference from the replicates' mean.
+//!   optimum its difference from the replicates' mean. The design points share one seed, so
+//!   before the fit their common seed offset, measured at the origin against the replicates, is
+//!   taken off ([`SeedAnchor`]): otherwise one pile's scatter would sit in every prediction as a
+//!   bias that the prediction variance, which assumes independent runs, does not show.
 //! - *Image method*: the mean difference between the silhouette angle and the geometric angle
 //!   over every simulated pile, reported beside the angle (photos and silhouettes are measured by
 //!   the same code, so it is not added to the observation's uncertainty).
@@ -28,7 +31,7 @@ use serde::Serialize;
 
 use super::fit::{self, Assessment, Model, Residual, Target};
 use super::observations::{Observable, Observations};
-use super::pipeline::{PileValues, Plan, Setup};
+use super::pipeline::{PileValues, Plan, SeedAnchor, Setup};
 use super::surrogate::Surrogate;
 
 /// Surrogates of every model at every condition.
@@ -57,6 +60,22 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     let var =
         if v.len() > 1 { v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
     (m, var.sqrt())
+}
+
+/// The design seed's offset from the mean over the replicate seeds at a model's origin (see
+/// [`SeedAnchor`]), and how many replicates that mean has; `None` unless the design seed's run
+/// and at least one other have the value.
+fn seed_offset_of(
+    anchor: Option<&SeedAnchor>,
+    values: &[PileValues],
+    o: Observable,
+    radii: Option<&[f64]>,
+) -> Option<(f64, usize)> {
+    let anchor = anchor?;
+    let design = values[anchor.design_seed].value(o, radii)?;
+    let all: Vec<f64> =
+        anchor.replicates.iter().filter_map(|&j| values[j].value(o, radii)).collect();
+    (all.len() >= 2).then(|| (design - all.iter().sum::<f64>() / all.len() as f64, all.len()))
 }
 
 impl Surfaces {
@@ -89,9 +108,25 @@ impl Surfaces {
                 .collect();
             azimuth_sd.push((!sds.is_empty()).then(|| sds.iter().sum::<f64>() / sds.len() as f64));
         }
+        let mut warnings = Vec::new();
+        for c in &plan.conditions {
+            let mut jobs: Vec<usize> = c.runs.iter().flatten().map(|(_, j)| *j).collect();
+            jobs.sort_unstable();
+            jobs.dedup();
+            let why: Vec<&str> =
+                jobs.iter().filter_map(|&j| values[j].unmeasured.as_deref()).collect();
+            if let Some(first) = why.first() {
+                warnings.push(format!(
+                    "condition `{}`: {} of {} simulated piles have no image angle and are left \
+                     out of its angle surrogates (their other observables stand); the first: {first}",
+                    c.name,
+                    why.len(),
+                    jobs.len()
+                ));
+            }
+        }
         let pure_error: BTreeMap<Observable, (f64, usize)> =
             pure.into_iter().map(|(o, (ss, df))| (o, (ss / df.max(1) as f64, df))).collect();
-        let mut warnings = Vec::new();
         let mut fits = Vec::new();
         for c in &plan.conditions {
             let radii = c.profile_radii.as_deref();
@@ -99,17 +134,28 @@ impl Surfaces {
             for (mi, m) in plan.models.iter().enumerate() {
                 let degrees = m.degrees(setup);
                 let mut per_obs = BTreeMap::new();
+                let anchor = c.anchors[mi].as_ref();
                 for o in Observable::ALL {
+                    let noise = pure_error.get(&o).map_or(0.0, |p| p.0);
+                    // With the design seed's offset known, the design-seed runs less the offset
+                    // carry the level of the mean over the replicate seeds; the other replicates
+                    // are already in that mean and stay out of the fit.
+                    let anchored = anchor.zip(seed_offset_of(anchor, values, o, radii));
                     let mut points = Vec::new();
                     let mut y = Vec::new();
                     for (x, j) in &c.runs[mi] {
+                        let shift = match anchored {
+                            Some((a, (offset, _))) if a.has_design_seed(*j) => offset,
+                            Some(_) => continue,
+                            None => 0.0,
+                        };
                         if let Some(v) = values[*j].value(o, radii) {
                             points.push(x.clone());
-                            y.push(v);
+                            y.push(v - shift);
                         }
                     }
-                    let noise = pure_error.get(&o).map_or(0.0, |p| p.0);
-                    match Surrogate::fit(&points, &y, &degrees, noise) {
+                    let level_variance = anchored.map_or(0.0, |(_, (_, n))| noise / n as f64);
+                    match Surrogate::fit(&points, &y, &degrees, noise, level_variance) {
                         Ok(s) => {
                             per_obs.insert(o, s);
                         }
@@ -126,7 +172,7 @@ impl Surfaces {
             fits.push(per_model);
         }
         let diffs: Vec<f64> =
-            values.iter().filter_map(|v| v.geometric_angle.map(|g| v.angle - g)).collect();
+            values.iter().filter_map(|v| Some(v.angle? - v.geometric_angle?)).collect();
         let image_check = (diffs.len() >= 2).then(|| {
             let (m, s) = mean_sd(&diffs);
             (m, s, diffs.len())
@@ -1020,7 +1066,18 @@ fn findings(
         }
     }
     let (chi2, dof, p) = budget.model_form_test;
-    out.push(if ranking.significant_gap {
+    let best_effect = ranking.order.iter().copied().find(|&i| i != 0);
+    out.push(if ranking.gap_held_out_only {
+        let margin = ranking.held_out_margin.unwrap_or(f64::NAN);
+        format!(
+            "The calibrated parameters alone fit the data within the combined uncertainty (χ² = \
+             {chi2:.1} on {dof} degrees of freedom, p = {p:.2}), but on held-out conditions {} \
+             predicts {margin:.1} better in score (over {:.0}: very strong evidence): a model-form \
+             gap that the in-sample test, with its wide surrogate uncertainties, cannot show.",
+            best_effect.map_or("an effect", |b| plan.models[b].name.as_str()),
+            fit::DECISIVE
+        )
+    } else if ranking.significant_gap {
         format!(
             "The calibrated parameters alone cannot reproduce the data: a significant model-form \
              gap (χ² = {chi2:.1} on {dof} degrees of freedom, p = {p:.2e})."
@@ -1127,7 +1184,9 @@ fn findings(
 
 #[cfg(test)]
 mod tests {
+    use super::{Surfaces, diagnose};
     use crate::diagnose::mock;
+    use crate::diagnose::observations::Observable;
 
     /// A summary quantity (mean, sd, 4 repeats) in SI.
     fn summary(unit: &str, mean: f64, sd: f64) -> String {
@@ -1145,10 +1204,21 @@ mod tests {
         (i, m)
     }
 
+    /// The mock setup and three conditions measured with cohesion on (`measured`).
+    fn three_conditions(
+        height: bool,
+    ) -> anyhow::Result<(
+        crate::diagnose::pipeline::Setup,
+        crate::diagnose::observations::Observations,
+    )> {
+        let setup = mock::setup_from(mock::CONFIG)?;
+        let obs = mock::observations(&(0..3).map(|i| measured(i, height)).collect::<Vec<_>>())?;
+        Ok((setup, obs))
+    }
+
     #[test]
     fn with_enough_values_the_true_effect_is_named() -> anyhow::Result<()> {
-        let setup = mock::setup_from(mock::CONFIG)?;
-        let obs = mock::observations(&(0..3).map(|i| measured(i, true)).collect::<Vec<_>>())?;
+        let (setup, obs) = three_conditions(true)?;
         let d = mock::diagnosis(&setup, &obs)?;
         assert!(d.significant_gap, "{:#?}", d.findings);
         assert_eq!(d.top_effect.as_deref(), Some("cohesion"), "{:#?}", d.findings);
@@ -1179,6 +1249,67 @@ mod tests {
         assert_eq!(d.top_effect, None, "{:#?}", d.findings);
         assert!(d.effects.iter().all(|e| e.score.is_none()), "{:#?}", d.effects);
         assert!(d.findings.iter().any(|f| f.contains("cannot separate")), "{:#?}", d.findings);
+        Ok(())
+    }
+
+    #[test]
+    fn the_design_seed_offset_is_taken_off_the_surrogates() -> anyhow::Result<()> {
+        let (setup, obs) = three_conditions(false)?;
+        let (plan, _, mut values) = mock::planned(&setup, &obs)?;
+        // The design seed's pile lies 0.02 rad above the formula wherever it runs; the other two
+        // replicate seeds lie ±0.004 rad about it, so the mean over seeds is formula + 0.02/3.
+        let other_seeds: Vec<usize> =
+            plan.conditions.iter().flat_map(|c| c.replicates[1..].to_vec()).collect();
+        for (j, v) in values.iter_mut().enumerate() {
+            if !other_seeds.contains(&j) {
+                let angle = v.angle.map(|a| a + 0.02);
+                v.angle = angle;
+            }
+        }
+        let surfaces = Surfaces::fit(&setup, &plan, &values);
+        let c = setup.optimum_coded()[0];
+        for (i, condition) in plan.conditions.iter().enumerate() {
+            let cohesion = plan.models.iter().position(|m| m.name == "cohesion").unwrap_or(0);
+            assert!(condition.anchors[cohesion].is_some());
+            let surrogate = &surfaces.fits[i][cohesion][&Observable::Angle];
+            // Cohesion fully on, far from the replicates: without the correction the prediction
+            // would carry the whole 0.02 rad; with it, the mean over seeds. The formula is
+            // linear in both factors, so the quadratic reproduces it to rounding.
+            let (predicted, variance) = surrogate.predict(&[c, 1.0]);
+            let expected = mock::formula(i, c, Some(("cohesion", 1.0))).0 + 0.02 / 3.0;
+            assert!((predicted - expected).abs() < 1e-9, "condition {i}: {predicted} {expected}");
+            // The level's uncertainty (pure error / 3 replicates) is part of the variance.
+            let pure = surfaces.pure_error[&Observable::Angle].0;
+            assert!(variance >= pure / 3.0, "{variance} against {pure}");
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn a_pile_without_an_angle_is_reported_not_fatal() -> anyhow::Result<()> {
+        let (setup, obs) = three_conditions(true)?;
+        let (plan, jobs, mut values) = mock::planned(&setup, &obs)?;
+        // One design pile of the cohesion model at the first condition cannot be measured.
+        let cohesion = plan.models.iter().position(|m| m.name == "cohesion").unwrap_or(0);
+        let (_, lost) = plan.conditions[0].runs[cohesion]
+            .iter()
+            .find(|(x, _)| x.last() == Some(&1.0))
+            .cloned()
+            .ok_or_else(|| anyhow::anyhow!("no effect-on design point"))?;
+        values[lost].angle = None;
+        values[lost].azimuth_angles.clear();
+        values[lost].unmeasured = Some("no silhouette of the pile could be measured".into());
+        let surfaces = Surfaces::fit(&setup, &plan, &values);
+        // The angle surrogate is fitted from the other runs; the height keeps every run.
+        assert!(surfaces.fits[0][cohesion].contains_key(&Observable::Angle));
+        assert!(surfaces.fits[0][cohesion].contains_key(&Observable::Height));
+        let d = diagnose(&setup, &plan, &surfaces, &obs, jobs)?;
+        assert!(
+            d.notes.iter().any(|n| n.contains("1 of") && n.contains("no image angle")),
+            "{:#?}",
+            d.notes
+        );
+        assert_eq!(d.top_effect.as_deref(), Some("cohesion"), "{:#?}", d.findings);
         Ok(())
     }
 }

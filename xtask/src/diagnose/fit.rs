@@ -36,9 +36,16 @@
 //! separated.
 //!
 //! # Is there a model-form gap at all?
-//! The null model (calibrated parameters only) fitted to every condition leaves χ² on
-//! n − p degrees of freedom (at least one); its upper-tail probability below 0.05 is a
-//! significant model-form gap. Without one, no effect is named, whatever the scores say.
+//! Two tests, either of which establishes one:
+//! - *In sample*: the null model (calibrated parameters only) fitted to every condition leaves χ²
+//!   on n − p degrees of freedom (at least one); its upper-tail probability below 0.05 is a
+//!   significant model-form gap. Its residuals are weighed by the combined uncertainty, surrogate
+//!   included, so with wide surrogates it misses gaps that the held-out predictions show.
+//! - *Held out*: the best effect's score is more than [`DECISIVE`] below the null model's, with
+//!   its parameters determined: Kass & Raftery's "very strong" evidence on the BIC scale, here on
+//!   predictions of conditions the fit did not see.
+//!
+//! Without either, no effect is named, whatever the scores say.
 
 use dem_stats::{NelderMeadOptions, optimize::NelderMeadWorkspace, optimize::nelder_mead};
 use serde::Serialize;
@@ -54,6 +61,10 @@ pub const SEPARATION: f64 = 2.0;
 
 /// The significance level of the model-form test.
 pub const ALPHA: f64 = 0.05;
+
+/// A held-out score this far below the null model's is a model-form gap by itself (Kass &
+/// Raftery, JASA 1995: a BIC difference over 10 is "very strong" evidence).
+pub const DECISIVE: f64 = 10.0;
 
 /// One observed value to fit.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -318,8 +329,12 @@ pub struct Ranking {
     /// Model indices (into the list given, 0 = null) ordered by score, best first; models
     /// without a score are left out.
     pub order: Vec<usize>,
-    /// Whether the null model leaves a significant model-form gap.
+    /// Whether the null model leaves a significant model-form gap (by either test).
     pub significant_gap: bool,
+    /// Whether only the held-out test found it (the in-sample χ² did not).
+    pub gap_held_out_only: bool,
+    /// The null model's score less the best effect's, when both are scored.
+    pub held_out_margin: Option<f64>,
     /// The named model: `None` for the null (no significant gap, or no effect beats the null).
     pub named: Option<usize>,
     /// Models whose score is within [`SEPARATION`] of the best (the best included); every scored
@@ -334,7 +349,7 @@ pub struct Ranking {
 /// Ranks assessments (index 0 is the null model).
 pub fn rank(assessments: &[Assessment], null_parameters: usize) -> Ranking {
     let (_, _, p) = model_form_test(&assessments[0], null_parameters);
-    let significant_gap = p < ALPHA;
+    let in_sample = p < ALPHA;
     let mut order: Vec<usize> =
         (0..assessments.len()).filter(|&i| assessments[i].score.is_some()).collect();
     order.sort_by(|&a, &b| {
@@ -356,11 +371,27 @@ pub fn rank(assessments: &[Assessment], null_parameters: usize) -> Ranking {
             .filter(|&i| assessments[i].score.is_some_and(|s| s - best_score < SEPARATION))
             .collect()
     };
+    let best_effect = order.iter().copied().find(|&i| i != 0);
+    let held_out_margin = best_effect
+        .and_then(|b| Some(assessments[0].score? - assessments[b].score?))
+        .filter(|m| m.is_finite());
+    let held_out = best.is_some_and(|b| b != 0)
+        && undetermined.is_none()
+        && held_out_margin.is_some_and(|m| m > DECISIVE);
+    let significant_gap = in_sample || held_out;
     let named = match best {
         Some(b) if b != 0 && significant_gap && undetermined.is_none() => Some(b),
         _ => None,
     };
-    Ranking { order, significant_gap, named, not_separated, undetermined }
+    Ranking {
+        order,
+        significant_gap,
+        gap_held_out_only: significant_gap && !in_sample,
+        held_out_margin,
+        named,
+        not_separated,
+        undetermined,
+    }
 }
 
 #[cfg(test)]
@@ -475,6 +506,23 @@ mod tests {
             penalty_parameters: p,
             determined: n > p,
         }
+    }
+
+    #[test]
+    fn a_decisive_held_out_score_is_a_gap_without_the_chi2_test() {
+        // χ² 10 on 5 degrees of freedom (p ≈ 0.08): no gap in sample.
+        let a = [made(10.0, 40.0, 6, 1), made(5.0, 40.0 - DECISIVE - 0.5, 6, 2)];
+        let r = rank(&a, 1);
+        assert!(r.significant_gap && r.gap_held_out_only, "{r:?}");
+        assert_eq!(r.named, Some(1), "{r:?}");
+        // Strong but not decisive: nothing is named.
+        let a = [made(10.0, 40.0, 6, 1), made(5.0, 40.0 - DECISIVE + 0.5, 6, 2)];
+        let r = rank(&a, 1);
+        assert!(!r.significant_gap && !r.gap_held_out_only, "{r:?}");
+        assert_eq!(r.named, None, "{r:?}");
+        // Decisive but undetermined: still nothing.
+        let a = [made(10.0, 40.0, 2, 1), made(0.0, 5.0, 2, 2)];
+        assert_eq!(rank(&a, 1).named, None);
     }
 
     #[test]

@@ -67,7 +67,8 @@ pub fn formula(i: usize, c: f64, effect: Option<(&str, f64)>) -> (f64, f64) {
 fn pile(angle: f64, height: f64) -> PileValues {
     PileValues {
         azimuth_angles: vec![angle; 4],
-        angle,
+        angle: Some(angle),
+        unmeasured: None,
         geometric_angle: None,
         height,
         base_radius: 0.05,
@@ -116,12 +117,19 @@ pub fn observations(conditions: &[(usize, Vec<(&str, String)>)]) -> Result<Obser
     check(&parse(&text, "mock-observations.ron")?, Path::new("."))
 }
 
-/// Plans, "simulates" by the formula and diagnoses `obs`.
-pub fn diagnosis(setup: &Setup, obs: &Observations) -> Result<Diagnosis> {
+/// Plans the diagnosis of `obs` and "simulates" every job by the formula: the plan, the number
+/// of jobs and their piles.
+pub fn planned(setup: &Setup, obs: &Observations) -> Result<(Plan, usize, Vec<PileValues>)> {
     let mut jobs = JobList::default();
     let planned: Vec<ConditionInput> = inputs(&setup.config, obs);
     let plan = Plan::new(setup, &planned, &mut jobs)?;
     let values = values(setup, &plan, jobs.jobs.len())?;
+    Ok((plan, jobs.jobs.len(), values))
+}
+
+/// Plans, "simulates" by the formula and diagnoses `obs`.
+pub fn diagnosis(setup: &Setup, obs: &Observations) -> Result<Diagnosis> {
+    let (plan, jobs, values) = planned(setup, obs)?;
     let surfaces = Surfaces::fit(setup, &plan, &values);
-    diagnose(setup, &plan, &surfaces, obs, jobs.jobs.len())
+    diagnose(setup, &plan, &surfaces, obs, jobs)
 }

@@ -257,6 +257,32 @@ pub struct PlannedCondition {
     pub replicates: Vec<usize>,
     /// Per model: the coded points and their jobs (design and replicates).
     pub runs: Vec<Vec<(Vec<f64>, usize)>>,
+    /// Per model: its runs at the origin, one per replicate seed, which anchor the level of its
+    /// surrogates (see [`SeedAnchor`]); `None` without replicates.
+    pub anchors: Vec<Option<SeedAnchor>>,
+}
+
+/// A model's runs at its origin with the replicate seeds `seed`, `seed + 1`, ….
+///
+/// Every design point runs with the design seed (common random numbers), so the differences
+/// between design points are nearly free of seed scatter, but all of them share the design seed's
+/// offset from the mean over seeds: a whole pile's scatter, which no number of design points
+/// averages away. The origin runs measure that offset, `y(origin, seed) − mean_r y(origin,
+/// seed + r)`, and the fit subtracts it from every run with the design seed, leaving the level
+/// uncertain by the replicates' standard error instead of one pile's scatter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeedAnchor {
+    /// The origin run with the design seed.
+    pub design_seed: usize,
+    /// Every origin run, one per replicate seed (the design seed's included).
+    pub replicates: Vec<usize>,
+}
+
+impl SeedAnchor {
+    /// Whether job `j` ran with the design seed (every run of the model but the other replicates).
+    pub fn has_design_seed(&self, j: usize) -> bool {
+        j == self.design_seed || !self.replicates.contains(&j)
+    }
 }
 
 /// Every simulation of a diagnosis (the jobs themselves are in a [`JobList`]).
@@ -309,6 +335,11 @@ impl Plan {
         let replicates = setup.config.design.replicates;
         let null = &models[0];
         let mut conditions = Vec::new();
+        let anchor = |replicates: &[usize]| {
+            replicates
+                .first()
+                .map(|&j| SeedAnchor { design_seed: j, replicates: replicates.to_vec() })
+        };
         for input in inputs {
             let scenario = setup.condition_scenario(&input.name, &input.changes)?;
             let origin = null.origin(setup);
@@ -318,6 +349,7 @@ impl Plan {
                 reps.push(jobs.add(format!("{} optimum #{}", input.name, r + 1), s)?);
             }
             let mut runs = Vec::new();
+            let mut anchors = Vec::new();
             for m in &models {
                 let mut mine = Vec::new();
                 for x in m.design(setup) {
@@ -331,15 +363,17 @@ impl Plan {
                 let o = m.origin(setup);
                 if switch {
                     // The effect is on everywhere in this model: its own replicates.
+                    let mut own = Vec::new();
                     for r in 0..replicates {
                         let s = m.scenario(setup, &scenario, &o, seed + r as u64)?;
                         let label = format!("{} {} optimum #{}", input.name, m.name, r + 1);
-                        mine.push((o.clone(), jobs.add(label, s)?));
+                        own.push(jobs.add(label, s)?);
                     }
+                    mine.extend(own.iter().map(|&j| (o.clone(), j)));
+                    anchors.push(anchor(&own));
                 } else {
-                    for &j in &reps {
-                        mine.push((o.clone(), j));
-                    }
+                    mine.extend(reps.iter().map(|&j| (o.clone(), j)));
+                    anchors.push(anchor(&reps));
                 }
                 // A design point that coincides with a replicate is one run, counted once.
                 mine.sort_by_key(|(_, j)| *j);
@@ -353,6 +387,7 @@ impl Plan {
                 profile_radii: input.profile_radii.clone(),
                 replicates: reps,
                 runs,
+                anchors,
             });
         }
         Ok(Self { conditions, models })
@@ -364,8 +399,11 @@ impl Plan {
 pub struct PileValues {
     /// The image angle of each silhouette azimuth.
     pub azimuth_angles: Vec<f64>,
-    /// Their mean: the pile's angle.
-    pub angle: f64,
+    /// Their mean: the pile's angle; `None` when no silhouette could be measured.
+    pub angle: Option<f64>,
+    /// Why the pile has no image angle (its other observables come from the engine and stand).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unmeasured: Option<String>,
     /// The geometric angle from the surface spheres, where it could be measured.
     pub geometric_angle: Option<f64>,
     /// Pile height above the plate.
@@ -388,17 +426,39 @@ pub struct PileValues {
 
 impl PileValues {
     /// Measures a finished run (silhouettes through dem-repose, observables from the engine).
+    /// A pile whose silhouettes cannot be measured keeps its engine observables and says why it
+    /// has no angle; only a missing pile or an unreadable store is an error.
     pub fn measure(
         job: &PileJob,
         result: &RunResult,
         dir: &Path,
         m: &MeasurementConfig,
     ) -> Result<Self> {
-        let outcome = simulate::measure(job, result, dir, m, None)?;
         let pile = result.pile.as_ref().context("the run has no pile")?;
+        let outcome = match simulate::measure(job, result, dir, m, None) {
+            Ok(outcome) => outcome,
+            Err(e) if e.downcast_ref::<simulate::Unmeasurable>().is_some() => {
+                return Ok(Self {
+                    azimuth_angles: Vec::new(),
+                    angle: None,
+                    unmeasured: Some(format!("{e:#}")),
+                    geometric_angle: None,
+                    height: pile.pile_height,
+                    base_radius: pile.base_radius,
+                    mass: pile.mass_on_plate,
+                    profile_radii: pile.profile_radii.clone(),
+                    profile_heights: pile.profile_heights.clone(),
+                    blocked: pile.mass_in_funnel > 0.0,
+                    settled: result.settled,
+                    wall_s: result.wall_s,
+                });
+            }
+            Err(e) => return Err(e),
+        };
         Ok(Self {
             azimuth_angles: outcome.azimuth_angles_deg.iter().map(|a| a.to_radians()).collect(),
-            angle: outcome.image_angle_deg.to_radians(),
+            angle: Some(outcome.image_angle_deg.to_radians()),
+            unmeasured: None,
             geometric_angle: outcome.geometric_angle_deg.map(f64::to_radians),
             height: pile.pile_height,
             base_radius: pile.base_radius,
@@ -454,7 +514,7 @@ impl PileValues {
             band_means(r, &self.profile_at(r))[k]
         };
         match o {
-            Observable::Angle => Some(self.angle),
+            Observable::Angle => self.angle,
             Observable::Height => Some(self.height),
             Observable::BaseRadius => Some(self.base_radius),
             Observable::Mass => Some(self.mass),

@@ -80,8 +80,11 @@ pub fn normal(rng: &mut Pcg64) -> f64 {
 /// The measurements of a set of repeated piles, with noise.
 pub fn measured(piles: &[&PileValues], noise: &Noise, rng: &mut Pcg64) -> Measured {
     let mut jitter = |v: f64, sd: f64| if sd > 0.0 { v + sd * normal(rng) } else { v };
+    // A pile whose silhouettes could not be measured has no angle: like a photo that could not be
+    // read, its repeat is missing from the angles only.
     let angles: Vec<Vec<f64>> = piles
         .iter()
+        .filter(|p| !p.azimuth_angles.is_empty())
         .map(|p| p.azimuth_angles.iter().map(|a| jitter(*a, noise.angle).to_degrees()).collect())
         .collect();
     let height = piles.iter().map(|p| jitter(p.height, noise.height) * 1e3).collect();
@@ -101,7 +104,11 @@ pub fn measured(piles: &[&PileValues], noise: &Noise, rng: &mut Pcg64) -> Measur
         })
         .collect();
     Measured {
-        angle: Some(Quantity::PerAzimuth { unit: "deg".into(), values: angles, uncertainty: 0.0 }),
+        angle: (!angles.is_empty()).then(|| Quantity::PerAzimuth {
+            unit: "deg".into(),
+            values: angles,
+            uncertainty: 0.0,
+        }),
         height: Some(Quantity::Values { unit: "mm".into(), values: height, uncertainty: 0.0 }),
         base_radius: Some(Quantity::Values {
             unit: "mm".into(),

@@ -6,8 +6,9 @@
 //! Each pile is measured like a calibration pile (silhouettes at four azimuths through dem-repose,
 //! the geometric measure beside it). The report gives the angle (mean ± sd over the repeats) and the
 //! wall time against the ball count, and names the smallest ball count whose angle lies within
-//! `--tolerance` of the finest model's. Simulations are kept in the result store, so a rerun only
-//! computes what is missing.
+//! `--tolerance` of the finest model's, with the standard error of that difference: where the
+//! repeats scatter more than the tolerance, the report says the data cannot resolve it.
+//! Simulations are kept in the result store, so a rerun only computes what is missing.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -33,8 +34,9 @@ pub struct Args {
     /// two cores).
     #[arg(long, default_value_t = 300)]
     particles: u64,
-    /// Piles per ball count (different seeds).
-    #[arg(long, default_value_t = 2)]
+    /// Piles per ball count (different seeds; three give each model's scatter two degrees of
+    /// freedom and still finish in under 20 minutes on two cores).
+    #[arg(long, default_value_t = 3)]
     repeats: usize,
     /// An angle within this many degrees of the finest model's counts as converged.
     #[arg(long, default_value_t = 1.0)]
@@ -92,6 +94,9 @@ pub fn run(args: Args) -> Result<()> {
             jobs.push((balls, simulate::job(format!("{balls} balls #{}", repeat + 1), s)?));
         }
     }
+    // The finest models first: their piles take most of the time, and one of them started last
+    // would run alone while the other workers idle.
+    jobs.sort_by_key(|(balls, _)| std::cmp::Reverse(*balls));
     let workers =
         args.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     eprintln!(
@@ -123,8 +128,16 @@ pub fn run(args: Args) -> Result<()> {
                     continue;
                 }
             };
-            let o = simulate::measure(job, result, &store.dir(&job.key), &measurement, None)
-                .with_context(|| job.label.clone())?;
+            // A pile that cannot be measured is reported like a failed one, not the end of the
+            // study; a store that cannot be read still is.
+            let o = match simulate::measure(job, result, &store.dir(&job.key), &measurement, None) {
+                Ok(o) => o,
+                Err(e) if e.downcast_ref::<simulate::Unmeasurable>().is_some() => {
+                    failures.push(format!("{}: not measurable: {e:#}", job.label));
+                    continue;
+                }
+                Err(e) => return Err(e.context(job.label.clone())),
+            };
             angles.push(o.image_angle_deg);
             geometric.extend(o.geometric_angle_deg);
             wall.push(o.wall_s);
@@ -153,8 +166,16 @@ pub fn run(args: Args) -> Result<()> {
     let converged = rows
         .iter()
         .filter(|r| r.mean_deg.is_some_and(|m| (m - finest_angle).abs() <= args.tolerance))
-        .min_by_key(|r| r.balls)
-        .map(|r| r.balls);
+        .min_by_key(|r| r.balls);
+    // The standard error of the converged model's difference from the finest, from both models'
+    // repeat scatter: a difference inside the tolerance means little when it is larger.
+    let standard_error = |r: &Row| Some(r.sd_deg? / (r.angles_deg.len() as f64).sqrt());
+    let difference_se = converged.and_then(|r| {
+        (r.angles_deg.len() > 1 && finest.angles_deg.len() > 1)
+            .then(|| Some(standard_error(r)?.hypot(standard_error(finest)?)))
+            .flatten()
+    });
+    let converged = converged.map(|r| r.balls);
 
     let mut md = String::new();
     writeln!(md, "# Ball-count study (cf. the study's Figure 6)\n")?;
@@ -193,11 +214,25 @@ pub fn run(args: Args) -> Result<()> {
     }
     md.push_str(&table.render());
     match converged {
-        Some(n) => writeln!(
-            md,
-            "\nThe smallest ball count within {:.2}° of the finest model ({finest_balls} balls, {finest_angle:.2}°) is **{n}**.",
-            args.tolerance
-        )?,
+        Some(n) => {
+            writeln!(
+                md,
+                "\nThe smallest ball count within {:.2}° of the finest model ({finest_balls} balls, {finest_angle:.2}°) is **{n}**.",
+                args.tolerance
+            )?;
+            match difference_se {
+                Some(se) if 2.0 * se > args.tolerance => writeln!(
+                    md,
+                    "But the piles scatter: the difference's standard error is ±{se:.2}°, so these repeats cannot resolve {:.2}° (about {:.0} repeats per model, or larger piles, would).",
+                    args.tolerance,
+                    (args.repeats as f64 * (2.0 * se / args.tolerance).powi(2)).ceil()
+                )?,
+                Some(se) => writeln!(md, "The difference's standard error is ±{se:.2}°.")?,
+                None => {
+                    writeln!(md, "With one pile per model the difference has no standard error.")?
+                }
+            }
+        }
         None => {
             writeln!(md, "\nNo ball count is within {:.2}° of the finest model.", args.tolerance)?
         }
@@ -226,6 +261,7 @@ pub fn run(args: Args) -> Result<()> {
             "tolerance_deg": args.tolerance,
             "rows": rows,
             "converged_balls": converged,
+            "converged_difference_se_deg": difference_se,
         }))?,
     )?;
     let angle_series = Series {

@@ -179,6 +179,12 @@ pub fn run(args: Args) -> Result<()> {
         let job = simulate::job(dir.display().to_string(), scenario.clone())?;
         let values = PileValues::measure(&job, &result, &dir, &measurement)
             .with_context(|| format!("measuring {}", dir.display()))?;
+        if let Some(why) = &values.unmeasured {
+            eprintln!(
+                "warning: {}: no angle ({why}); its other observables are kept",
+                dir.display()
+            );
+        }
         let key = condition_key(&scenario)?;
         let label = name.clone().unwrap_or_else(|| scenario.name.clone());
         let found = groups.iter_mut().find(|g| match &name {
