@@ -435,40 +435,35 @@ impl PileValues {
         m: &MeasurementConfig,
     ) -> Result<Self> {
         let pile = result.pile.as_ref().context("the run has no pile")?;
-        let outcome = match simulate::measure(job, result, dir, m, None) {
-            Ok(outcome) => outcome,
-            Err(e) if e.downcast_ref::<simulate::Unmeasurable>().is_some() => {
-                return Ok(Self {
-                    azimuth_angles: Vec::new(),
-                    angle: None,
-                    unmeasured: Some(format!("{e:#}")),
-                    geometric_angle: None,
-                    height: pile.pile_height,
-                    base_radius: pile.base_radius,
-                    mass: pile.mass_on_plate,
-                    profile_radii: pile.profile_radii.clone(),
-                    profile_heights: pile.profile_heights.clone(),
-                    blocked: pile.mass_in_funnel > 0.0,
-                    settled: result.settled,
-                    wall_s: result.wall_s,
-                });
-            }
-            Err(e) => return Err(e),
-        };
-        Ok(Self {
-            azimuth_angles: outcome.azimuth_angles_deg.iter().map(|a| a.to_radians()).collect(),
-            angle: Some(outcome.image_angle_deg.to_radians()),
+        // The engine's observables stand whether or not the silhouettes can be measured.
+        let mut values = Self {
+            azimuth_angles: Vec::new(),
+            angle: None,
             unmeasured: None,
-            geometric_angle: outcome.geometric_angle_deg.map(f64::to_radians),
+            geometric_angle: None,
             height: pile.pile_height,
             base_radius: pile.base_radius,
             mass: pile.mass_on_plate,
             profile_radii: pile.profile_radii.clone(),
             profile_heights: pile.profile_heights.clone(),
-            blocked: outcome.blocked,
-            settled: outcome.settled,
-            wall_s: outcome.wall_s,
-        })
+            blocked: pile.mass_in_funnel > 0.0,
+            settled: result.settled,
+            wall_s: result.wall_s,
+        };
+        match simulate::measure(job, result, dir, m, None) {
+            Ok(outcome) => {
+                values.azimuth_angles =
+                    outcome.azimuth_angles_deg.iter().map(|a| a.to_radians()).collect();
+                values.angle = Some(outcome.image_angle_deg.to_radians());
+                values.geometric_angle = outcome.geometric_angle_deg.map(f64::to_radians);
+                values.blocked = outcome.blocked;
+            }
+            Err(e) if e.downcast_ref::<simulate::Unmeasurable>().is_some() => {
+                values.unmeasured = Some(format!("{e:#}"));
+            }
+            Err(e) => return Err(e),
+        }
+        Ok(values)
     }
 
     /// The azimuth-mean profile.

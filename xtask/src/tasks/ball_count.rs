@@ -170,11 +170,9 @@ pub fn run(args: Args) -> Result<()> {
     // The standard error of the converged model's difference from the finest, from both models'
     // repeat scatter: a difference inside the tolerance means little when it is larger.
     let standard_error = |r: &Row| Some(r.sd_deg? / (r.angles_deg.len() as f64).sqrt());
-    let difference_se = converged.and_then(|r| {
-        (r.angles_deg.len() > 1 && finest.angles_deg.len() > 1)
-            .then(|| Some(standard_error(r)?.hypot(standard_error(finest)?)))
-            .flatten()
-    });
+    let difference_se = converged
+        .filter(|r| r.angles_deg.len() > 1 && finest.angles_deg.len() > 1)
+        .and_then(|r| Some(standard_error(r)?.hypot(standard_error(finest)?)));
     let converged = converged.map(|r| r.balls);
 
     let mut md = String::new();
