@@ -62,20 +62,30 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
-/// The design seed's offset from the mean over the replicate seeds at a model's origin (see
-/// [`SeedAnchor`]), and how many replicates that mean has; `None` unless the design seed's run
-/// and at least one other have the value.
-fn seed_offset_of(
+/// Each design seed's offset from the mean over the replicate seeds at a model's origin (see
+/// [`SeedAnchor`]), and how many replicates that mean has; `None` unless every design seed's
+/// origin run and at least one other replicate have the value.
+fn seed_offsets_of(
     anchor: Option<&SeedAnchor>,
     values: &[PileValues],
     o: Observable,
     radii: Option<&[f64]>,
-) -> Option<(f64, usize)> {
+) -> Option<(Vec<f64>, usize)> {
     let anchor = anchor?;
-    let design = values[anchor.design_seed].value(o, radii)?;
+    let seeds = anchor.design_seed_of.values().max().map_or(0, |r| r + 1);
+    let design: Vec<f64> = anchor
+        .replicates
+        .iter()
+        .take(seeds)
+        .map(|&j| values[j].value(o, radii))
+        .collect::<Option<_>>()?;
     let all: Vec<f64> =
         anchor.replicates.iter().filter_map(|&j| values[j].value(o, radii)).collect();
-    (all.len() >= 2).then(|| (design - all.iter().sum::<f64>() / all.len() as f64, all.len()))
+    if design.len() < seeds || all.len() < 2 {
+        return None;
+    }
+    let mean = all.iter().sum::<f64>() / all.len() as f64;
+    Some((design.iter().map(|d| d - mean).collect(), all.len()))
 }
 
 impl Surfaces {
@@ -140,13 +150,15 @@ impl Surfaces {
                     // With the design seed's offset known, the design-seed runs less the offset
                     // carry the level of the mean over the replicate seeds; the other replicates
                     // are already in that mean and stay out of the fit.
-                    let anchored = anchor.zip(seed_offset_of(anchor, values, o, radii));
+                    let anchored = anchor.zip(seed_offsets_of(anchor, values, o, radii));
                     let mut points = Vec::new();
                     let mut y = Vec::new();
                     for (x, j) in &c.runs[mi] {
-                        let shift = match anchored {
-                            Some((a, (offset, _))) if a.has_design_seed(*j) => offset,
-                            Some(_) => continue,
+                        let shift = match &anchored {
+                            Some((a, (offsets, _))) => match a.design_seed(*j) {
+                                Some(r) => offsets[r],
+                                None => continue,
+                            },
                             None => 0.0,
                         };
                         if let Some(v) = values[*j].value(o, radii) {
@@ -154,7 +166,8 @@ impl Surfaces {
                             y.push(v - shift);
                         }
                     }
-                    let level_variance = anchored.map_or(0.0, |(_, (_, n))| noise / n as f64);
+                    let level_variance =
+                        anchored.as_ref().map_or(0.0, |(_, (_, n))| noise / *n as f64);
                     match Surrogate::fit(&points, &y, &degrees, noise, level_variance) {
                         Ok(s) => {
                             per_obs.insert(o, s);
@@ -1282,6 +1295,47 @@ mod tests {
             let pure = surfaces.pure_error[&Observable::Angle].0;
             assert!(variance >= pure / 3.0, "{variance} against {pure}");
         }
+        Ok(())
+    }
+
+    #[test]
+    fn each_design_seed_is_anchored_by_its_own_replicate() -> anyhow::Result<()> {
+        let text =
+            mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 2");
+        let setup = mock::setup_from(&text)?;
+        let obs = mock::observations(&(0..3).map(|i| measured(i, false)).collect::<Vec<_>>())?;
+        let (plan, _, mut values) = mock::planned(&setup, &obs)?;
+        let cohesion = plan.models.iter().position(|m| m.name == "cohesion").unwrap_or(0);
+        // Each seed's piles lie δ_r above the formula (the replicates' own ±0.004 removed), so
+        // the mean over the three replicate seeds is formula + 0.005.
+        let delta = [0.02, -0.01, 0.005];
+        for c in &plan.conditions {
+            let level = values[c.replicates[0]].angle;
+            for (r, &j) in c.replicates.iter().enumerate() {
+                values[j].angle = level.map(|a| a + delta[r]);
+            }
+            let Some(anchor) = &c.anchors[cohesion] else { anyhow::bail!("no anchor") };
+            let per_seed = |r: usize| anchor.design_seed_of.values().filter(|&&s| s == r).count();
+            assert!(per_seed(0) > 1 && per_seed(0) == per_seed(1), "{anchor:?}");
+            assert_eq!(anchor.design_seed(c.replicates[2]), None, "the third replicate anchors");
+            for (&j, &r) in &anchor.design_seed_of {
+                if !c.replicates.contains(&j) {
+                    values[j].angle = values[j].angle.map(|a| a + delta[r]);
+                }
+            }
+        }
+        let surfaces = Surfaces::fit(&setup, &plan, &values);
+        let c = setup.optimum_coded()[0];
+        for i in 0..plan.conditions.len() {
+            let (predicted, _) = surfaces.fits[i][cohesion][&Observable::Angle].predict(&[c, 1.0]);
+            let expected = mock::formula(i, c, Some(("cohesion", 1.0))).0 + 0.005;
+            assert!((predicted - expected).abs() < 1e-9, "condition {i}: {predicted} {expected}");
+        }
+        // More seeds than replicates cannot be anchored.
+        let text =
+            mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 4");
+        let err = mock::setup_from(&text).err().map(|e| format!("{e:#}")).unwrap_or_default();
+        assert!(err.contains("design.seeds"), "{err}");
         Ok(())
     }
 

@@ -124,6 +124,15 @@ pub struct DesignSettings {
     /// every design point, so that differences between points are less noisy); replicate `r`
     /// uses `seed + r`.
     pub seed: u64,
+    /// Seeds each design point runs with: `seed`, `seed + 1`, … (default 1). Every design seed's
+    /// offset is measured by its replicate at the origin, so there are at most `replicates`;
+    /// two halve the surrogates' variance from seed scatter at twice the designs' cost.
+    #[serde(default = "one")]
+    pub seeds: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// A condition for the next-measurement search.
@@ -195,6 +204,10 @@ pub struct SelftestSize {
     pub null_cases: usize,
     /// Repeats of each synthetic test.
     pub repeats: usize,
+    /// Replaces `design.seeds` for this size (the designs are shared by every case, so more
+    /// seeds cost the same whatever the number of cases).
+    #[serde(default)]
+    pub design_seeds: Option<usize>,
 }
 
 impl DiagnoseConfig {
@@ -235,6 +248,14 @@ impl DiagnoseConfig {
         }
         if d.replicates < 2 {
             bail!("field `design.replicates`: at least 2, for the repeat scatter");
+        }
+        if d.seeds == 0 || d.seeds > d.replicates {
+            bail!(
+                "field `design.seeds`: {} is not in 1..={} (each design seed is anchored by the \
+                 replicate with the same seed)",
+                d.seeds,
+                d.replicates
+            );
         }
         for (i, e) in self.effects.iter().enumerate() {
             if self.effects[..i].iter().any(|o| o.effect == e.effect) {

@@ -11,7 +11,7 @@
 //! points of every effect's design are the null model's own simulations, found in the store
 //! under the same key: designs cost only their effect-on points.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -262,26 +262,28 @@ pub struct PlannedCondition {
     pub anchors: Vec<Option<SeedAnchor>>,
 }
 
-/// A model's runs at its origin with the replicate seeds `seed`, `seed + 1`, ….
+/// A model's runs at its origin with the replicate seeds `seed`, `seed + 1`, …, and which of its
+/// runs used which design seed.
 ///
-/// Every design point runs with the design seed (common random numbers), so the differences
-/// between design points are nearly free of seed scatter, but all of them share the design seed's
-/// offset from the mean over seeds: a whole pile's scatter, which no number of design points
-/// averages away. The origin runs measure that offset, `y(origin, seed) − mean_r y(origin,
-/// seed + r)`, and the fit subtracts it from every run with the design seed, leaving the level
-/// uncertain by the replicates' standard error instead of one pile's scatter.
+/// Every design point runs with the design seeds (common random numbers), so the differences
+/// between design points are nearly free of seed scatter, but all the runs of one seed share that
+/// seed's offset from the mean over seeds: a whole pile's scatter, which no number of design
+/// points averages away. The origin run of design seed `r` measures its offset,
+/// `y(origin, seed + r) − mean_s y(origin, seed + s)`, and the fit subtracts it from every run
+/// with that seed, leaving the level uncertain by the replicates' standard error instead of one
+/// pile's scatter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeedAnchor {
-    /// The origin run with the design seed.
-    pub design_seed: usize,
-    /// Every origin run, one per replicate seed (the design seed's included).
+    /// Every origin run, one per replicate seed: `replicates[r]` ran with `seed + r`.
     pub replicates: Vec<usize>,
+    /// The design seed (index `r`) of each of the model's runs with one, origin runs included.
+    pub design_seed_of: BTreeMap<usize, usize>,
 }
 
 impl SeedAnchor {
-    /// Whether job `j` ran with the design seed (every run of the model but the other replicates).
-    pub fn has_design_seed(&self, j: usize) -> bool {
-        j == self.design_seed || !self.replicates.contains(&j)
+    /// The design seed index of job `j`, or `None` for a replicate that is not a design seed's.
+    pub fn design_seed(&self, j: usize) -> Option<usize> {
+        self.design_seed_of.get(&j).copied()
     }
 }
 
@@ -333,12 +335,15 @@ impl Plan {
         let models = setup.models();
         let seed = setup.config.design.seed;
         let replicates = setup.config.design.replicates;
+        let design_seeds = setup.config.design.seeds.clamp(1, replicates.max(1));
         let null = &models[0];
         let mut conditions = Vec::new();
-        let anchor = |replicates: &[usize]| {
-            replicates
-                .first()
-                .map(|&j| SeedAnchor { design_seed: j, replicates: replicates.to_vec() })
+        // Design seed r's runs are anchored by replicate r (see `SeedAnchor`).
+        let anchor = |replicates: &[usize], mine: &[(Vec<f64>, usize, usize)]| {
+            (!replicates.is_empty()).then(|| SeedAnchor {
+                replicates: replicates.to_vec(),
+                design_seed_of: mine.iter().map(|&(_, j, r)| (j, r)).collect(),
+            })
         };
         for input in inputs {
             let scenario = setup.condition_scenario(&input.name, &input.changes)?;
@@ -351,17 +356,24 @@ impl Plan {
             let mut runs = Vec::new();
             let mut anchors = Vec::new();
             for m in &models {
+                // (point, job, design seed index)
                 let mut mine = Vec::new();
-                for x in m.design(setup) {
-                    let s = m
-                        .scenario(setup, &scenario, &x, seed)
-                        .with_context(|| format!("condition `{}`, model {}", input.name, m.name))?;
-                    let label = format!("{} {} {:?}", input.name, m.name, x);
-                    mine.push((x, jobs.add(label, s)?));
+                for r in 0..design_seeds {
+                    for x in m.design(setup) {
+                        let s = m.scenario(setup, &scenario, &x, seed + r as u64).with_context(
+                            || format!("condition `{}`, model {}", input.name, m.name),
+                        )?;
+                        let label = if r == 0 {
+                            format!("{} {} {:?}", input.name, m.name, x)
+                        } else {
+                            format!("{} {} {:?} seed {}", input.name, m.name, x, r + 1)
+                        };
+                        mine.push((x, jobs.add(label, s)?, r));
+                    }
                 }
                 let switch = m.effect.is_some_and(|i| !setup.effects[i].has_parameter());
                 let o = m.origin(setup);
-                if switch {
+                let own_reps = if switch {
                     // The effect is on everywhere in this model: its own replicates.
                     let mut own = Vec::new();
                     for r in 0..replicates {
@@ -369,16 +381,24 @@ impl Plan {
                         let label = format!("{} {} optimum #{}", input.name, m.name, r + 1);
                         own.push(jobs.add(label, s)?);
                     }
-                    mine.extend(own.iter().map(|&j| (o.clone(), j)));
-                    anchors.push(anchor(&own));
+                    own
                 } else {
-                    mine.extend(reps.iter().map(|&j| (o.clone(), j)));
-                    anchors.push(anchor(&reps));
-                }
+                    reps.clone()
+                };
+                // The origin run of a design seed is that seed's design point at the origin.
+                mine.extend(
+                    own_reps.iter().take(design_seeds).enumerate().map(|(r, &j)| (o.clone(), j, r)),
+                );
                 // A design point that coincides with a replicate is one run, counted once.
-                mine.sort_by_key(|(_, j)| *j);
-                mine.dedup_by_key(|(_, j)| *j);
-                runs.push(mine);
+                mine.sort_by_key(|(_, j, _)| *j);
+                mine.dedup_by_key(|(_, j, _)| *j);
+                anchors.push(anchor(&own_reps, &mine));
+                let mut all: Vec<(Vec<f64>, usize)> =
+                    mine.into_iter().map(|(x, j, _)| (x, j)).collect();
+                all.extend(own_reps.iter().skip(design_seeds).map(|&j| (o.clone(), j)));
+                all.sort_by_key(|(_, j)| *j);
+                all.dedup_by_key(|(_, j)| *j);
+                runs.push(all);
             }
             conditions.push(PlannedCondition {
                 name: input.name.clone(),

@@ -280,20 +280,28 @@ pub fn write(
     Ok(files)
 }
 
-/// Every designed simulation's observables (`designs.csv`: condition, model, coded point, values
-/// in report units), so that the surrogates can be checked by hand.
+/// Every designed simulation's observables (`designs.csv`: condition, model, coded point, seed
+/// offset from `design.seed`, values in report units), so that the surrogates can be checked by
+/// hand.
 fn write_designs(out: &Path, plan: &Plan, values: &[PileValues]) -> Result<PathBuf> {
-    let mut text = String::from("condition,model,point");
+    let mut text = String::from("condition,model,point,seed");
     for o in Observable::ALL {
         let _ = write!(text, ",{} ({})", o.name(), o.display_unit().0);
     }
     text.push_str(",blocked,settled\n");
     for c in &plan.conditions {
-        for (m, runs) in plan.models.iter().zip(&c.runs) {
+        for ((m, runs), anchor) in plan.models.iter().zip(&c.runs).zip(&c.anchors) {
             for (x, j) in runs {
                 let v = &values[*j];
                 let point: Vec<String> = x.iter().map(|p| format!("{p:+.3}")).collect();
-                let _ = write!(text, "{},{},{}", c.name, m.name, point.join(" "));
+                // A design seed's index, else the replicate's (replicate r ran with seed + r).
+                let seed = anchor
+                    .as_ref()
+                    .and_then(|a| {
+                        a.design_seed(*j).or_else(|| a.replicates.iter().position(|r| r == j))
+                    })
+                    .map_or(String::new(), |r| r.to_string());
+                let _ = write!(text, "{},{},{},{seed}", c.name, m.name, point.join(" "));
                 for o in Observable::ALL {
                     let shown = v.value(o, c.profile_radii.as_deref()).map(|y| o.show(y));
                     let _ = write!(text, ",{}", shown.map_or(String::new(), |y| format!("{y:.4}")));

@@ -130,10 +130,17 @@ fn draw_cases(setup: &Setup, spec: &SelftestSpec, quick: bool, rng: &mut Pcg64) 
 /// Runs the self-test.
 pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
     let started = Instant::now();
-    let config = load_config(options)?;
+    let mut config = load_config(options)?;
     let Some(spec) = config.selftest.clone() else {
         bail!("{}: no `selftest` section", options.config.display());
     };
+    let size = if quick { &spec.quick } else { &spec.full };
+    if let Some(seeds) = size.design_seeds {
+        config.design.seeds = seeds;
+        config
+            .check()
+            .with_context(|| format!("{}: selftest design_seeds", options.config.display()))?;
+    }
     let noise = Noise::parse(&spec.noise).context("field `selftest.noise`")?;
     Store::open(&options.out)?;
     let store = Store::open(&options.store)?;
@@ -153,7 +160,6 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
     let design_jobs = jobs.jobs.len();
     let mut rng = Pcg64::seed_from_u64(spec.seed);
     let mut cases = draw_cases(&setup, &spec, quick, &mut rng);
-    let size = if quick { &spec.quick } else { &spec.full };
     for (k, case) in cases.iter_mut().enumerate() {
         for (ci, input) in inputs.iter().enumerate() {
             let scenario = setup.condition_scenario(&input.name, &input.changes)?;
