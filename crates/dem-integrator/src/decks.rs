@@ -119,17 +119,10 @@ pub fn pour_deck<L: ContactLaw>(
     Ok(world)
 }
 
-/// The study's full-scale calibration system for the memory check: 8000 hollow straws of 180
-/// spheres (scaled 0.5–1.5×) and 152 films of 100 spheres (dem-geometry's study shapes), at
-/// the study's fixed ratio, dispersed at rest in a 0.3 × 0.3 × 0.4 m box above a floor, with the
-/// calibration scenario's materials (straw G = 1 MPa, ν = 0.35, 300 kg/m³; film G = 8.962 MPa,
-/// ν = 0.4076, 920 kg/m³; steel floor) and centre-point pair coefficients.
-///
-/// # Errors
-/// A law that refuses the parameters, or a shape dem-geometry cannot build.
-pub fn study_scale_world<L: ContactLaw>(law: L, seed: u64) -> Result<World<L>, EngineError> {
-    let geometry =
-        |e: dem_geometry::GeometryError| EngineError::invalid("study shapes", e.to_string());
+/// The study's materials (straw G = 1 MPa, ν = 0.35, 300 kg/m³; film G = 8.962 MPa,
+/// ν = 0.4076, 920 kg/m³; steel), centre-point pair coefficients and templates (hollow straw
+/// scaled 0.5–1.5×, film sheet), in a world with a floor at z = 0 and no other wall.
+fn study_world<L: ContactLaw>(law: L, config: WorldConfig) -> Result<World<L>, EngineError> {
     let straw = Clump::new(dem_geometry::shapes::study_hollow_straw().map_err(geometry)?, 300.0)
         .map_err(geometry)?;
     let film = Clump::new(dem_geometry::shapes::study_film().map_err(geometry)?, 920.0)
@@ -156,28 +149,49 @@ pub fn study_scale_world<L: ContactLaw>(law: L, seed: u64) -> Result<World<L>, E
         ParticleTemplate::from_clump("straw", &straw, 0)?.with_scale_range(0.5, 1.5)?,
         ParticleTemplate::from_clump("film", &film, 1)?,
     ];
-    let config = WorldConfig {
-        skin: 0.0002,
-        domain: Domain { min: Vector3::new(-0.2, -0.2, -0.01), max: Vector3::new(0.2, 0.2, 0.5) },
-        ..WorldConfig::default()
-    };
     let mut world = World::new(law, materials, &pairs, templates, &[2], config)?;
-    let floor = Plane::new(Point3::origin(), Vector3::z()).map_err(geometry)?;
-    world.add_wall("floor", Box::new(floor), 2, Vector3::zeros())?;
+    world.add_wall(
+        "floor",
+        Box::new(plane(Point3::origin(), Vector3::z())?),
+        2,
+        Vector3::zeros(),
+    )?;
+    Ok(world)
+}
+
+fn geometry(e: dem_geometry::GeometryError) -> EngineError {
+    EngineError::invalid("study shapes", e.to_string())
+}
+
+fn plane(point: Point3<f64>, normal: Vector3<f64>) -> Result<Plane, EngineError> {
+    Plane::new(point, normal).map_err(geometry)
+}
+
+/// `straws` study straws (uniform scale 0.5–1.5) and `films` films at rest, without overlap, at
+/// random orientations, uniformly in `region`.
+fn insert_study_bodies<L: ContactLaw>(
+    world: &mut World<L>,
+    straws: u64,
+    films: u64,
+    region: InsertionRegion,
+    seed: u64,
+) -> Result<(), EngineError> {
+    let mut types = vec![ParticleType {
+        template: 0,
+        ratio: straws as f64,
+        size: SizeDistribution::UniformScale { min: 0.5, max: 1.5 },
+    }];
+    if films > 0 {
+        types.push(ParticleType {
+            template: 1,
+            ratio: films as f64,
+            size: SizeDistribution::Fixed,
+        });
+    }
     let mut factory = Factory::new(FactoryConfig {
-        region: InsertionRegion::Box {
-            min: Vector3::new(-0.15, -0.15, 0.005),
-            max: Vector3::new(0.15, 0.15, 0.4),
-        },
-        types: vec![
-            ParticleType {
-                template: 0,
-                ratio: 8000.0,
-                size: SizeDistribution::UniformScale { min: 0.5, max: 1.5 },
-            },
-            ParticleType { template: 1, ratio: 152.0, size: SizeDistribution::Fixed },
-        ],
-        count: 8152,
+        region,
+        types,
+        count: straws + films,
         rate: None,
         start: 0.0,
         interval: 1.0,
@@ -186,6 +200,179 @@ pub fn study_scale_world<L: ContactLaw>(law: L, seed: u64) -> Result<World<L>, E
         max_attempts: 1000,
         seed,
     })?;
-    factory.insert_due(&mut world)?;
+    factory.insert_due(world)?;
+    Ok(())
+}
+
+/// The study's full-scale calibration system for the memory check: 8000 hollow straws of 180
+/// spheres (scaled 0.5–1.5×) and 152 films of 100 spheres (dem-geometry's study shapes), at
+/// the study's fixed ratio, dispersed at rest in a 0.3 × 0.3 × 0.4 m box above a floor, with the
+/// calibration scenario's materials (straw G = 1 MPa, ν = 0.35, 300 kg/m³; film G = 8.962 MPa,
+/// ν = 0.4076, 920 kg/m³; steel floor) and centre-point pair coefficients.
+///
+/// # Errors
+/// A law that refuses the parameters, or a shape dem-geometry cannot build.
+pub fn study_scale_world<L: ContactLaw>(law: L, seed: u64) -> Result<World<L>, EngineError> {
+    let config = WorldConfig {
+        skin: 0.0002,
+        domain: Domain { min: Vector3::new(-0.2, -0.2, -0.01), max: Vector3::new(0.2, 0.2, 0.5) },
+        ..WorldConfig::default()
+    };
+    let mut world = study_world(law, config)?;
+    let region = InsertionRegion::Box {
+        min: Vector3::new(-0.15, -0.15, 0.005),
+        max: Vector3::new(0.15, 0.15, 0.4),
+    };
+    insert_study_bodies(&mut world, 8000, 152, region, seed)?;
     Ok(world)
+}
+
+/// Straws and films per tile of [`study_scale_tiled_world`]: 152 tiles of 53 straws and one
+/// film hold 8056 straws and 152 films, the study's system with 0.7 % more straws.
+pub const STUDY_TILE: (u64, u64) = (53, 1);
+/// Tiles of [`study_scale_tiled_world`], one per film of the study.
+pub const STUDY_TILES: usize = 152;
+/// Half the width of a tile's square footprint (m): 53 straws of mean bulk volume about
+/// 0.43 cm³ fill it to a bed about 25 mm deep.
+pub const STUDY_TILE_HALF_WIDTH: f64 = 0.015;
+
+/// One tile of the dense study system: [`STUDY_TILE`] bodies at rest in
+/// `[−w, w]² × [5, 100] mm` (`w` = [`STUDY_TILE_HALF_WIDTH`] less 1 mm) inside a square box of
+/// four steel side walls at ±`w` and the floor, to be settled into a bed by the caller. Same
+/// materials, templates and skin as [`study_scale_world`].
+///
+/// # Errors
+/// As [`study_scale_world`].
+pub fn study_scale_tile<L: ContactLaw>(law: L, seed: u64) -> Result<World<L>, EngineError> {
+    let w = STUDY_TILE_HALF_WIDTH;
+    let config = WorldConfig {
+        skin: 0.0002,
+        domain: Domain { min: Vector3::new(-w, -w, -0.01), max: Vector3::new(w, w, 0.2) },
+        ..WorldConfig::default()
+    };
+    let mut world = study_world(law, config)?;
+    let sides = [
+        (Point3::new(-w, 0.0, 0.0), Vector3::x()),
+        (Point3::new(w, 0.0, 0.0), -Vector3::x()),
+        (Point3::new(0.0, -w, 0.0), Vector3::y()),
+        (Point3::new(0.0, w, 0.0), -Vector3::y()),
+    ];
+    for (k, (point, normal)) in sides.into_iter().enumerate() {
+        world.add_wall(format!("side{k}"), Box::new(plane(point, normal)?), 2, Vector3::zeros())?;
+    }
+    let inner = w - 0.001;
+    let region = InsertionRegion::Box {
+        min: Vector3::new(-inner, -inner, 0.005),
+        max: Vector3::new(inner, inner, 0.1),
+    };
+    let (straws, films) = STUDY_TILE;
+    insert_study_bodies(&mut world, straws, films, region, seed)?;
+    Ok(world)
+}
+
+/// The study's full-scale system as a dense bed: the bodies of a settled
+/// [`study_scale_tile`] repeated on a grid of [`STUDY_TILES`] square tiles (13 per row) side
+/// by side on the floor, at rest, without the tile's side walls, so that every straw has the
+/// neighbours and contacts of a settled bed (across the tiles' seams too). Its neighbour list
+/// and contact history are what a pile at full scale holds, which the dispersed
+/// [`study_scale_world`] lacks.
+///
+/// # Errors
+/// A tile body that is not a study template, or as [`study_scale_world`].
+pub fn study_scale_tiled_world<L: ContactLaw>(
+    law: L,
+    tile: &World<impl ContactLaw>,
+) -> Result<World<L>, EngineError> {
+    const PER_ROW: usize = 13;
+    let pitch = 2.0 * STUDY_TILE_HALF_WIDTH;
+    let rows = STUDY_TILES.div_ceil(PER_ROW);
+    let half_x = 0.5 * pitch * PER_ROW as f64;
+    let half_y = 0.5 * pitch * rows as f64;
+    let config = WorldConfig {
+        skin: 0.0002,
+        domain: Domain {
+            min: Vector3::new(-half_x - 0.01, -half_y - 0.01, -0.01),
+            max: Vector3::new(half_x + 0.01, half_y + 0.01, 0.2),
+        },
+        ..WorldConfig::default()
+    };
+    let mut world = study_world(law, config)?;
+    for k in 0..STUDY_TILES {
+        let centre = Vector3::new(
+            -half_x + pitch * ((k % PER_ROW) as f64 + 0.5),
+            -half_y + pitch * ((k / PER_ROW) as f64 + 0.5),
+            0.0,
+        );
+        for body in tile.bodies() {
+            world.add_body(
+                body.template(),
+                body.scale(),
+                body.position() + centre,
+                body.orientation(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+            )?;
+        }
+    }
+    Ok(world)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dem_contact::LawVisitor;
+
+    /// Builds one (unsettled) tile, then the tiled world from it with a second law.
+    struct Tile;
+
+    impl LawVisitor for Tile {
+        type Output = Result<(), EngineError>;
+        fn visit<L: ContactLaw + 'static>(self, law: L) -> Result<(), EngineError> {
+            let tile = study_scale_tile(law, 7)?;
+            let (straws, films) = STUDY_TILE;
+            assert_eq!(tile.body_count() as u64, straws + films);
+            LawSpec::new("hscm").dispatch(Tiled { tile: &tile }).expect("hscm is registered")
+        }
+    }
+
+    struct Tiled<'a, T: ContactLaw> {
+        tile: &'a World<T>,
+    }
+
+    impl<T: ContactLaw> LawVisitor for Tiled<'_, T> {
+        type Output = Result<(), EngineError>;
+        fn visit<L: ContactLaw + 'static>(self, law: L) -> Result<(), EngineError> {
+            let tile = self.tile;
+            let world = study_scale_tiled_world(law, tile)?;
+            assert_eq!(world.body_count(), STUDY_TILES * tile.body_count());
+            // The study's system: at least 8000 straws and exactly 152 films.
+            let films = world.bodies().filter(|b| b.template() == 1).count();
+            assert_eq!(films, 152);
+            assert!(world.body_count() - films >= 8000);
+            // Body n is tile body n mod 54 shifted to the centre of a cell of the 13 × 12 grid
+            // (centres half-odd pitches from the grid's lower edge), at the same height and
+            // scale.
+            let pitch = 2.0 * STUDY_TILE_HALF_WIDTH;
+            for (n, body) in world.bodies().enumerate() {
+                let original = tile.body(n % tile.body_count()).expect("a tile body");
+                let shift = body.position() - original.position();
+                for (d, cells) in [(shift.x, 13.0), (shift.y, 12.0)] {
+                    let from_edge = (d + 0.5 * pitch * cells) / pitch - 0.5;
+                    assert!(
+                        (from_edge - from_edge.round()).abs() < 1e-9,
+                        "shift {d} is off the grid"
+                    );
+                    assert!((0.0..cells).contains(&from_edge.round()), "shift {d} is off the grid");
+                }
+                assert_eq!(shift.z, 0.0);
+                assert_eq!(body.scale(), original.scale());
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_dense_study_system_repeats_one_tile_on_a_grid() {
+        LawSpec::new("hscm").dispatch(Tile).unwrap().unwrap();
+    }
 }

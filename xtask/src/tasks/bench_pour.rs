@@ -6,6 +6,11 @@
 //! `threads`, `rebuilds`). With `--liggghts DIR` it also runs the LIGGGHTS deck from `DIR` with
 //! the same N and STEPS if `liggghts` is on the PATH, on one core, and prints both wall times
 //! and the ratio (LIGGGHTS is never needed to build or test the project).
+//!
+//! `--study-scale` builds the study's full-scale system instead (8000 hollow straws of 180
+//! spheres and 152 films of 100) and reports its peak memory, dispersed, or with `--dense` as
+//! a settled bed (a tile settled in a box and repeated side by side, see
+//! `dem_integrator::decks::study_scale_tiled_world`).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -14,6 +19,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use dem_contact::{ContactLaw, LawVisitor};
 use dem_integrator::decks;
+use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 /// Command-line arguments.
@@ -44,6 +50,11 @@ pub struct Args {
     /// spheres + 152 films of 100, HSCM), run `--steps` steps and report the peak memory.
     #[arg(long)]
     study_scale: bool,
+    /// With `--study-scale`: the system as a dense bed instead of dispersed (one tile of 53
+    /// straws and a film settled in a box, repeated 152 times side by side), so that the peak
+    /// memory includes a pile's neighbour list and contact history.
+    #[arg(long, requires = "study_scale")]
+    dense: bool,
 }
 
 struct StudyScale {
@@ -62,6 +73,86 @@ impl LawVisitor for StudyScale {
             "bodies": world.body_count(),
             "spheres": world.sphere_count(),
             "neighbour_pairs": world.neighbour_pairs(),
+            "steps": self.steps,
+            "wall_s": wall_s,
+            "time_step": world.time_step(),
+            "peak_rss_mib": peak_rss_mib(),
+        }))
+    }
+}
+
+/// The dense study system: settles one tile, then runs the tiled full-scale bed.
+struct DenseStudyScale {
+    spec: dem_contact::LawSpec,
+    steps: u64,
+    seed: u64,
+}
+
+/// A tile is settled when the bodies' root-mean-square speed stays below this (m/s) for
+/// [`SETTLED_CHECKS`] checks in a row, or at [`SETTLE_MAX_TIME`].
+const SETTLED_SPEED: f64 = 0.005;
+const SETTLED_CHECKS: u32 = 5;
+const SETTLE_CHECK_INTERVAL: f64 = 0.01;
+const SETTLE_MAX_TIME: f64 = 1.5;
+
+impl LawVisitor for DenseStudyScale {
+    type Output = Result<serde_json::Value>;
+    fn visit<L: ContactLaw + 'static>(self, law: L) -> Result<serde_json::Value> {
+        let mut tile = decks::study_scale_tile(law, self.seed)?;
+        let mass: f64 = tile.bodies().map(|b| b.mass()).sum();
+        let steps_per_check = (SETTLE_CHECK_INTERVAL / tile.time_step()).ceil() as u64;
+        let bar = ProgressBar::new((SETTLE_MAX_TIME * 1000.0) as u64);
+        bar.set_style(
+            ProgressStyle::with_template("settling one tile {bar:30} t = {pos} ms, {msg}")
+                .context("progress style")?,
+        );
+        let mut quiet_checks = 0;
+        while quiet_checks < SETTLED_CHECKS && tile.time() < SETTLE_MAX_TIME {
+            tile.run(steps_per_check)?;
+            let rms_speed = (2.0 * tile.kinetic_energy() / mass).sqrt();
+            quiet_checks = if rms_speed < SETTLED_SPEED { quiet_checks + 1 } else { 0 };
+            bar.set_position((tile.time() * 1000.0) as u64);
+            bar.set_message(format!("rms speed {:.1} mm/s", rms_speed * 1000.0));
+        }
+        bar.finish_and_clear();
+        let settled = quiet_checks >= SETTLED_CHECKS;
+        let bed_top = tile.sphere_positions().map(|(p, r)| p.z + r).fold(0.0, f64::max);
+        let tile_json = json!({
+            "bodies": tile.body_count(),
+            "spheres": tile.sphere_count(),
+            "settled": settled,
+            "settle_time_s": tile.time(),
+            "bed_top_m": bed_top,
+            "neighbour_pairs_per_sphere": tile.neighbour_pairs() as f64 / tile.sphere_count() as f64,
+            "contacts_per_sphere": tile.contacts() as f64 / tile.sphere_count() as f64,
+        });
+        let tiled = TiledStudyScale { tile: &tile, steps: self.steps };
+        let mut out = self.spec.dispatch(tiled)??;
+        out["tile"] = tile_json;
+        Ok(out)
+    }
+}
+
+struct TiledStudyScale<'a, T: ContactLaw> {
+    tile: &'a dem_integrator::World<T>,
+    steps: u64,
+}
+
+impl<T: ContactLaw> LawVisitor for TiledStudyScale<'_, T> {
+    type Output = Result<serde_json::Value>;
+    fn visit<L: ContactLaw + 'static>(self, law: L) -> Result<serde_json::Value> {
+        let mut world = decks::study_scale_tiled_world(law, self.tile)?;
+        let start = Instant::now();
+        world.run(self.steps)?;
+        let wall_s = start.elapsed().as_secs_f64();
+        let spheres = world.sphere_count() as f64;
+        Ok(json!({
+            "bodies": world.body_count(),
+            "spheres": world.sphere_count(),
+            "neighbour_pairs": world.neighbour_pairs(),
+            "neighbour_pairs_per_sphere": world.neighbour_pairs() as f64 / spheres,
+            "contacts": world.contacts(),
+            "contacts_per_sphere": world.contacts() as f64 / spheres,
             "steps": self.steps,
             "wall_s": wall_s,
             "time_step": world.time_step(),
@@ -116,8 +207,14 @@ impl LawVisitor for Measure {
 pub fn run(args: Args) -> Result<()> {
     if args.study_scale {
         let spec = dem_contact::LawSpec::new("hscm").with_rolling(dem_contact::RollingSpec::Cdt);
-        let visitor = StudyScale { steps: args.steps, seed: args.seed };
-        let out = dem_integrator::with_threads(args.threads, || spec.dispatch(visitor))???;
+        let out = if args.dense {
+            let visitor =
+                DenseStudyScale { spec: spec.clone(), steps: args.steps, seed: args.seed };
+            dem_integrator::with_threads(args.threads, || spec.dispatch(visitor))???
+        } else {
+            let visitor = StudyScale { steps: args.steps, seed: args.seed };
+            dem_integrator::with_threads(args.threads, || spec.dispatch(visitor))???
+        };
         println!("{out}");
         return Ok(());
     }
