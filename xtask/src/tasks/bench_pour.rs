@@ -4,8 +4,9 @@
 //! `dem_integrator::decks`), runs `--steps` steps on `--threads` threads and prints
 //! `{"spheres", "steps", "wall_s", "sphere_steps_per_s", "contacts_final"}` (also `bodies`,
 //! `threads`, `rebuilds`). With `--liggghts DIR` it also runs the LIGGGHTS deck from `DIR` with
-//! the same N and STEPS if `liggghts` is on the PATH, on one core, and prints both wall times
-//! and the ratio (LIGGGHTS is never needed to build or test the project).
+//! the same N and STEPS if `liggghts` is on the PATH, on one core, and prints both wall times,
+//! their ratio and the throughput ratio (sphere-steps per second: the codes insert different
+//! numbers of spheres; LIGGGHTS is never needed to build or test the project).
 //!
 //! `--study-scale` builds the study's full-scale system instead (8000 hollow straws of 180
 //! spheres and 152 films of 100) and reports its peak memory, dispersed, or with `--dense` as
@@ -233,9 +234,18 @@ pub fn run(args: Args) -> Result<()> {
         "phase_s": m.timings,
     });
     if let Some(dir) = &args.liggghts {
-        if let Some(liggghts_s) = run_liggghts(dir, &args)? {
-            out["liggghts_wall_s"] = json!(liggghts_s);
-            out["speedup_vs_liggghts"] = json!(liggghts_s / m.wall_s);
+        if let Some(liggghts) = run_liggghts(dir, &args)? {
+            out["liggghts_wall_s"] = json!(liggghts.wall_s);
+            out["speedup_vs_liggghts"] = json!(liggghts.wall_s / m.wall_s);
+            // The decks insert by random sequential addition, so the two codes place different
+            // numbers of spheres in the same volume: throughput (sphere-steps per second) is
+            // the fair comparison.
+            if let Some(spheres) = liggghts.spheres {
+                let theirs = spheres as f64 * args.steps as f64 / liggghts.wall_s;
+                out["liggghts_spheres"] = json!(spheres);
+                out["liggghts_sphere_steps_per_s"] = json!(theirs);
+                out["throughput_vs_liggghts"] = json!(sphere_steps / theirs);
+            }
         } else {
             out["liggghts_wall_s"] = json!(null);
         }
@@ -248,9 +258,17 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Runs the LIGGGHTS deck on one core; its loop time (the second `run`) from the log, or the
-/// process wall time if the log has none. `None` when LIGGGHTS is not installed.
-fn run_liggghts(dir: &std::path::Path, args: &Args) -> Result<Option<f64>> {
+/// What a LIGGGHTS run took.
+struct LiggghtsRun {
+    /// Loop time of the timed run (s), or the process wall time if the log has none.
+    wall_s: f64,
+    /// Atoms (spheres) in the timed run, from the log.
+    spheres: Option<u64>,
+}
+
+/// Runs the LIGGGHTS deck on one core and reads the timed (second) run's loop time and atom
+/// count from its output. `None` when LIGGGHTS is not installed.
+fn run_liggghts(dir: &std::path::Path, args: &Args) -> Result<Option<LiggghtsRun>> {
     let deck = if args.clumps { "in.pour-clumps" } else { "in.pour" };
     if !dir.join(deck).is_file() {
         anyhow::bail!("{}: no {deck} there", dir.display());
@@ -275,9 +293,34 @@ fn run_liggghts(dir: &std::path::Path, args: &Args) -> Result<Option<f64>> {
     if !output.status.success() {
         anyhow::bail!("liggghts failed: {}", String::from_utf8_lossy(&output.stderr));
     }
-    // "Loop time of 49.8 on 1 procs for 20000 steps with 20000 atoms": the last one is the timed run.
-    let loop_time = text.lines().rev().find_map(|l| {
-        l.strip_prefix("Loop time of ")?.split_whitespace().next()?.parse::<f64>().ok()
-    });
-    Ok(Some(loop_time.unwrap_or(elapsed)))
+    Ok(Some(parse_loop_line(&text).unwrap_or(LiggghtsRun { wall_s: elapsed, spheres: None })))
+}
+
+/// The last "Loop time of 49.8 on 1 procs for 20000 steps with 17674 atoms" line of a LIGGGHTS
+/// log (the timed run).
+fn parse_loop_line(log: &str) -> Option<LiggghtsRun> {
+    let line = log.lines().rev().find_map(|l| l.trim().strip_prefix("Loop time of "))?;
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let wall_s = words.first()?.parse().ok()?;
+    let spheres = words
+        .iter()
+        .position(|w| *w == "with")
+        .and_then(|k| words.get(k + 1))
+        .and_then(|n| n.parse().ok());
+    Some(LiggghtsRun { wall_s, spheres })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_timed_run_is_the_last_loop_line() {
+        let log = "Loop time of 0.02 on 1 procs for 1 steps with 17674 atoms\n\
+                   ...\n  Loop time of 49.8 on 1 procs for 20000 steps with 17600 atoms\n";
+        let run = parse_loop_line(log).unwrap();
+        assert_eq!(run.wall_s, 49.8);
+        assert_eq!(run.spheres, Some(17600));
+        assert!(parse_loop_line("no timing here").is_none());
+    }
 }
