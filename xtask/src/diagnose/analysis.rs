@@ -241,6 +241,10 @@ impl Model for Single<'_> {
     fn predict(&self, condition: usize, observable: Observable, x: &[f64]) -> Option<(f64, f64)> {
         self.surfaces.fits.get(condition)?.get(self.model)?.get(&observable).map(|s| s.predict(x))
     }
+    fn predict_mean(&self, condition: usize, observable: Observable, x: &[f64]) -> Option<f64> {
+        let surrogate = self.surfaces.fits.get(condition)?.get(self.model)?.get(&observable)?;
+        Some(surrogate.predict_mean(x))
+    }
     fn origin(&self) -> Vec<f64> {
         self.origin.clone()
     }
@@ -661,7 +665,24 @@ pub fn diagnose(
         (0..plan.models.len()).map(|i| Single::new(setup, plan, surfaces, i)).collect();
     let assessments: Vec<Assessment> = models.iter().map(|m| fit::assess(m, &targets)).collect();
     let null_parameters = models[0].parameters();
-    let ranking = fit::rank(&assessments, null_parameters);
+    let mut ranking = fit::rank(&assessments, null_parameters, fit::DECISIVE);
+    // Where the held-out route alone would establish the gap, it must also beat what noise gives
+    // data drawn from the null model's fit. A higher threshold can change nothing else, so the
+    // bootstrap (a few seconds) runs only then.
+    if ranking.gap_held_out_only {
+        let model_refs: Vec<&(dyn fit::Model + Sync)> =
+            models.iter().map(|m| m as &(dyn fit::Model + Sync)).collect();
+        let noise_margin = fit::null_margin_threshold(
+            &model_refs,
+            &assessments[0].fit.x,
+            &targets,
+            setup.config.design.seed,
+        );
+        if let Some(q) = noise_margin {
+            ranking = fit::rank(&assessments, null_parameters, q);
+        }
+        ranking.noise_margin = noise_margin;
+    }
     let model_form_test = fit::model_form_test(&assessments[0], null_parameters);
 
     // Budget at the calibrated optimum.
@@ -1085,10 +1106,16 @@ fn findings(
         format!(
             "The calibrated parameters alone fit the data within the combined uncertainty (χ² = \
              {chi2:.1} on {dof} degrees of freedom, p = {p:.2}), but on held-out conditions {} \
-             predicts {margin:.1} better in score (over {:.0}: very strong evidence): a model-form \
-             gap that the in-sample test, with its wide surrogate uncertainties, cannot show.",
+             predicts {margin:.1} better in score (over {:.0}: very strong evidence; {}): a \
+             model-form gap that the in-sample test, with its wide surrogate uncertainties, \
+             cannot show.",
             best_effect.map_or("an effect", |b| plan.models[b].name.as_str()),
-            fit::DECISIVE
+            fit::DECISIVE,
+            match ranking.noise_margin {
+                Some(q) =>
+                    format!("data drawn from the null model exceed {q:.1} only 1 % of the time"),
+                None => "the noise's margin could not be drawn".to_owned(),
+            }
         )
     } else if ranking.significant_gap {
         format!(
@@ -1096,9 +1123,25 @@ fn findings(
              gap (χ² = {chi2:.1} on {dof} degrees of freedom, p = {p:.2e})."
         )
     } else {
+        let held_out = match (best_effect, ranking.held_out_margin, ranking.noise_margin) {
+            (Some(b), Some(m), Some(q)) => format!(
+                "; on held-out conditions {} predicts {m:.1} better in score, very strong \
+                 evidence on the BIC scale but short of the {q:.1} that data drawn from the null \
+                 model exceed 1 % of the time (six effects to choose from make a large best \
+                 margin likely)",
+                plan.models[b].name
+            ),
+            (Some(b), Some(m), None) if m > 0.0 => format!(
+                "; on held-out conditions {} predicts {m:.1} better in score, short of the {:.0} \
+                 of very strong evidence",
+                plan.models[b].name,
+                fit::DECISIVE
+            ),
+            _ => String::new(),
+        };
         format!(
             "No significant model-form gap: the calibrated parameters alone reproduce the data \
-             within the noise (χ² = {chi2:.1} on {dof} degrees of freedom, p = {p:.2})."
+             within the noise (χ² = {chi2:.1} on {dof} degrees of freedom, p = {p:.2}){held_out}."
         )
     });
     if conditions < 2 {

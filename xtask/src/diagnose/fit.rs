@@ -41,13 +41,23 @@
 //!   on n − p degrees of freedom (at least one); its upper-tail probability below 0.05 is a
 //!   significant model-form gap. Its residuals are weighed by the combined uncertainty, surrogate
 //!   included, so with wide surrogates it misses gaps that the held-out predictions show.
-//! - *Held out*: the best effect's score is more than [`DECISIVE`] below the null model's, with
-//!   its parameters determined: Kass & Raftery's "very strong" evidence on the BIC scale, here on
-//!   predictions of conditions the fit did not see.
+//! - *Held out*: the best effect's score is more than a threshold below the null model's, with
+//!   its parameters determined. The threshold is the larger of [`DECISIVE`] (Kass & Raftery's
+//!   "very strong" evidence on the BIC scale) and what noise alone gives: the (1 − α) quantile,
+//!   α = [`HELD_OUT_ALPHA`], of the margin over [`NULL_REPLICATES`] parametric-bootstrap data
+//!   sets drawn from the null model's fit (each value its prediction plus Gaussian noise of the
+//!   combined variance σ² + v), every model refitted and rescored on each
+//!   ([`null_margin_threshold`]). The bound alone let one 2.5σ value name an effect in a null
+//!   case: with six effects to choose from, the best of six margins is often large under the
+//!   null, and the bootstrap counts that look-elsewhere effect. Together with the in-sample
+//!   test at 0.05 the false-alarm rate is at most 0.06.
 //!
 //! Without either, no effect is named, whatever the scores say.
 
 use dem_stats::{NelderMeadOptions, optimize::NelderMeadWorkspace, optimize::nelder_mead};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
@@ -65,6 +75,13 @@ pub const ALPHA: f64 = 0.05;
 /// A held-out score this far below the null model's is a model-form gap by itself (Kass &
 /// Raftery, JASA 1995: a BIC difference over 10 is "very strong" evidence).
 pub const DECISIVE: f64 = 10.0;
+
+/// The held-out route's false-alarm rate under the null model (see the module docs).
+pub const HELD_OUT_ALPHA: f64 = 0.01;
+
+/// Parametric-bootstrap data sets behind [`null_margin_threshold`]: the 0.99 quantile of 200
+/// lies between the second and third largest margins.
+pub const NULL_REPLICATES: usize = 200;
 
 /// One observed value to fit.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -87,6 +104,10 @@ pub trait Model {
     fn penalty(&self) -> usize;
     /// Mean and variance at a condition, `None` where the model has no surrogate for it.
     fn predict(&self, condition: usize, observable: Observable, x: &[f64]) -> Option<(f64, f64)>;
+    /// The mean alone (what the fit's objective needs); override where it is cheaper.
+    fn predict_mean(&self, condition: usize, observable: Observable, x: &[f64]) -> Option<f64> {
+        self.predict(condition, observable, x).map(|p| p.0)
+    }
     /// The prior centre: calibrated optimum, effects off.
     fn origin(&self) -> Vec<f64>;
 }
@@ -163,7 +184,7 @@ fn objective(
 ) -> f64 {
     let mut sum = 0.0;
     for (t, w) in targets.iter().zip(weights) {
-        if let Some((mean, _)) = model.predict(t.condition, t.observable, x) {
+        if let Some(mean) = model.predict_mean(t.condition, t.observable, x) {
             sum += (t.value - mean).powi(2) * w;
         }
     }
@@ -323,6 +344,64 @@ pub fn model_form_test(null: &Assessment, parameters: usize) -> (f64, usize, f64
     (null.fit.chi2, dof, chi2_p_value(null.fit.chi2, dof))
 }
 
+/// The null score less the best effect's (index 0 is the null model), when both are scored.
+fn margin_of(assessments: &[Assessment]) -> Option<f64> {
+    let null = assessments.first()?.score?;
+    let best = assessments[1..].iter().filter_map(|a| a.score).min_by(f64::total_cmp)?;
+    Some(null - best).filter(|m| m.is_finite())
+}
+
+/// The held-out margin that noise alone exceeds with probability [`HELD_OUT_ALPHA`] if the null
+/// model (`models[0]`, fitted at `null_x`) is true: [`NULL_REPLICATES`] data sets, each target
+/// replaced by the null prediction plus Gaussian noise of variance σ² + v, every model assessed
+/// on each; the (1 − α) quantile of their margins. Deterministic in `seed` on any number of
+/// threads. `None` when the null model cannot predict every target or fewer than half the
+/// replicates give a margin.
+pub fn null_margin_threshold(
+    models: &[&(dyn Model + Sync)],
+    null_x: &[f64],
+    targets: &[Target],
+    seed: u64,
+) -> Option<f64> {
+    let null = models.first()?;
+    let mean_sd: Vec<(f64, f64)> = targets
+        .iter()
+        .map(|t| {
+            let (mean, v) = null.predict(t.condition, t.observable, null_x)?;
+            Some((mean, (t.sigma * t.sigma + v.max(0.0)).sqrt()))
+        })
+        .collect::<Option<_>>()?;
+    let mut margins: Vec<f64> = (0..NULL_REPLICATES as u64)
+        .into_par_iter()
+        .filter_map(|b| {
+            let mut rng = Pcg64::seed_from_u64(seed.wrapping_add(b.wrapping_mul(0x9E37_79B9)));
+            let replicate: Vec<Target> = targets
+                .iter()
+                .zip(&mean_sd)
+                .map(|(t, &(mean, sd))| Target { value: mean + sd * normal(&mut rng), ..t.clone() })
+                .collect();
+            let assessed: Vec<Assessment> = models.iter().map(|m| assess(*m, &replicate)).collect();
+            margin_of(&assessed)
+        })
+        .collect();
+    if margins.len() * 2 < NULL_REPLICATES {
+        return None;
+    }
+    margins.sort_by(f64::total_cmp);
+    // The (1 − α) quantile, linear between order statistics.
+    let position = (1.0 - HELD_OUT_ALPHA) * (margins.len() - 1) as f64;
+    let (k, t) = (position.floor() as usize, position.fract());
+    let upper = margins[(k + 1).min(margins.len() - 1)];
+    Some(margins[k] * (1.0 - t) + upper * t)
+}
+
+/// A standard normal deviate (Box–Muller).
+fn normal(rng: &mut Pcg64) -> f64 {
+    let u1: f64 = rng.random::<f64>().max(1e-300);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
 /// The outcome of ranking.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Ranking {
@@ -335,6 +414,11 @@ pub struct Ranking {
     pub gap_held_out_only: bool,
     /// The null model's score less the best effect's, when both are scored.
     pub held_out_margin: Option<f64>,
+    /// The margin the held-out route needs (see the module docs).
+    pub held_out_threshold: f64,
+    /// The margin noise alone exceeds 1 % of the time ([`null_margin_threshold`]), where it was
+    /// drawn (only when the held-out route alone would establish the gap).
+    pub noise_margin: Option<f64>,
     /// The named model: `None` for the null (no significant gap, or no effect beats the null).
     pub named: Option<usize>,
     /// Models whose score is within [`SEPARATION`] of the best (the best included); every scored
@@ -346,8 +430,14 @@ pub struct Ranking {
     pub undetermined: Option<usize>,
 }
 
-/// Ranks assessments (index 0 is the null model).
-pub fn rank(assessments: &[Assessment], null_parameters: usize) -> Ranking {
+/// Ranks assessments (index 0 is the null model); the held-out route needs a margin over
+/// `held_out_threshold` (at least [`DECISIVE`]; [`null_margin_threshold`] gives the noise's).
+pub fn rank(
+    assessments: &[Assessment],
+    null_parameters: usize,
+    held_out_threshold: f64,
+) -> Ranking {
+    let held_out_threshold = held_out_threshold.max(DECISIVE);
     let (_, _, p) = model_form_test(&assessments[0], null_parameters);
     let in_sample = p < ALPHA;
     let mut order: Vec<usize> =
@@ -377,7 +467,7 @@ pub fn rank(assessments: &[Assessment], null_parameters: usize) -> Ranking {
         .filter(|m| m.is_finite());
     let held_out = best.is_some_and(|b| b != 0)
         && undetermined.is_none()
-        && held_out_margin.is_some_and(|m| m > DECISIVE);
+        && held_out_margin.is_some_and(|m| m > held_out_threshold);
     let significant_gap = in_sample || held_out;
     let named = match best {
         Some(b) if b != 0 && significant_gap && undetermined.is_none() => Some(b),
@@ -388,6 +478,8 @@ pub fn rank(assessments: &[Assessment], null_parameters: usize) -> Ranking {
         significant_gap,
         gap_held_out_only: significant_gap && !in_sample,
         held_out_margin,
+        held_out_threshold,
+        noise_margin: None,
         named,
         not_separated,
         undetermined,
@@ -397,7 +489,6 @@ pub fn rank(assessments: &[Assessment], null_parameters: usize) -> Ranking {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
 
     /// Analytic surfaces: three conditions, two observables; the null model has one calibrated
     /// parameter θ; effect k adds φ with a signature `sig[k][condition][observable]`.
@@ -457,12 +548,47 @@ mod tests {
         out
     }
 
+    const MODELS: [Analytic; 3] =
+        [Analytic { effect: None }, Analytic { effect: Some(0) }, Analytic { effect: Some(1) }];
+
+    /// Assesses and ranks the three analytic models, the held-out route's threshold from the
+    /// bootstrap.
     fn assess_all(t: &[Target]) -> (Vec<Assessment>, Ranking) {
-        let models =
-            [Analytic { effect: None }, Analytic { effect: Some(0) }, Analytic { effect: Some(1) }];
-        let a: Vec<Assessment> = models.iter().map(|m| assess(m, t)).collect();
-        let r = rank(&a, 1);
+        let a: Vec<Assessment> = MODELS.iter().map(|m| assess(m, t)).collect();
+        let refs: Vec<&(dyn Model + Sync)> = MODELS.iter().map(|m| m as _).collect();
+        let threshold = null_margin_threshold(&refs, &a[0].fit.x, t, 5).unwrap_or(DECISIVE);
+        let r = rank(&a, 1, threshold);
         (a, r)
+    }
+
+    #[test]
+    fn the_null_margin_threshold_is_what_noise_exceeds_once_in_a_hundred() {
+        let refs: Vec<&(dyn Model + Sync)> = MODELS.iter().map(|m| m as _).collect();
+        let t = targets(None, 20);
+        let a: Vec<Assessment> = MODELS.iter().map(|m| assess(m, &t)).collect();
+        let threshold = null_margin_threshold(&refs, &a[0].fit.x, &t, 9).unwrap();
+        // The same seed gives the same threshold (parallel replicates, ordered collection).
+        assert_eq!(null_margin_threshold(&refs, &a[0].fit.x, &t, 9), Some(threshold));
+        // On 100 fresh null data sets the margin exceeds it about once (α = 0.01): 5 or more
+        // has a binomial probability of 0.3 % (the threshold itself is a bootstrap estimate,
+        // hence the slack).
+        let exceed = (100..200)
+            .filter(|&seed| {
+                let fresh = targets(None, seed);
+                let b: Vec<Assessment> = MODELS.iter().map(|m| assess(m, &fresh)).collect();
+                margin_of(&b).is_some_and(|m| m > threshold)
+            })
+            .count();
+        assert!(exceed < 5, "{exceed} of 100 null margins above {threshold}");
+        // And it is not vacuous: some null margins come within a factor of two of it.
+        let below_half = (100..200)
+            .filter(|&seed| {
+                let fresh = targets(None, seed);
+                let b: Vec<Assessment> = MODELS.iter().map(|m| assess(m, &fresh)).collect();
+                margin_of(&b).is_some_and(|m| m > 0.5 * threshold)
+            })
+            .count();
+        assert!(below_half > 0, "every null margin is far below {threshold}");
     }
 
     #[test]
@@ -512,17 +638,17 @@ mod tests {
     fn a_decisive_held_out_score_is_a_gap_without_the_chi2_test() {
         // χ² 10 on 5 degrees of freedom (p ≈ 0.08): no gap in sample.
         let a = [made(10.0, 40.0, 6, 1), made(5.0, 40.0 - DECISIVE - 0.5, 6, 2)];
-        let r = rank(&a, 1);
+        let r = rank(&a, 1, DECISIVE);
         assert!(r.significant_gap && r.gap_held_out_only, "{r:?}");
         assert_eq!(r.named, Some(1), "{r:?}");
         // Strong but not decisive: nothing is named.
         let a = [made(10.0, 40.0, 6, 1), made(5.0, 40.0 - DECISIVE + 0.5, 6, 2)];
-        let r = rank(&a, 1);
+        let r = rank(&a, 1, DECISIVE);
         assert!(!r.significant_gap && !r.gap_held_out_only, "{r:?}");
         assert_eq!(r.named, None, "{r:?}");
         // Decisive but undetermined: still nothing.
         let a = [made(10.0, 40.0, 2, 1), made(0.0, 5.0, 2, 2)];
-        assert_eq!(rank(&a, 1).named, None);
+        assert_eq!(rank(&a, 1, DECISIVE).named, None);
     }
 
     #[test]
@@ -530,14 +656,14 @@ mod tests {
         // Two values, a significant gap; the effect (two parameters) scores far better than the
         // null (one), but two values cannot determine two parameters.
         let a = [made(30.0, 40.0, 2, 1), made(0.0, 5.0, 2, 2)];
-        let r = rank(&a, 1);
+        let r = rank(&a, 1, DECISIVE);
         assert!(r.significant_gap);
         assert_eq!(r.named, None, "{r:?}");
         assert_eq!(r.undetermined, Some(1), "{r:?}");
         assert_eq!(r.not_separated, vec![1, 0], "{r:?}");
         // With a third value the same scores name the effect.
         let a = [made(30.0, 40.0, 3, 1), made(0.0, 5.0, 3, 2)];
-        let r = rank(&a, 1);
+        let r = rank(&a, 1, DECISIVE);
         assert_eq!((r.named, r.undetermined), (Some(1), None), "{r:?}");
     }
 

@@ -120,6 +120,17 @@ impl Surrogate {
         let mean = buffer.iter().zip(&self.beta).map(|(a, b)| a * b).sum();
         (mean, self.lsq.variance_factor(&buffer) * self.sigma2 + self.level_variance)
     }
+
+    /// The prediction's mean alone, without allocating: what a fit's objective needs (the same
+    /// bits as [`Surrogate::predict`]'s mean).
+    pub fn predict_mean(&self, x: &[f64]) -> f64 {
+        self.terms
+            .iter()
+            .map(|t| t.iter().zip(x).map(|(&e, &v)| v.powi(i32::from(e))).product::<f64>())
+            .zip(&self.beta)
+            .map(|(a, b)| a * b)
+            .sum()
+    }
 }
 
 #[cfg(test)]
@@ -141,6 +152,7 @@ mod tests {
         let s = Surrogate::fit(&points, &y, &[2, 1], 0.01, 0.0)?;
         let (m, v) = s.predict(&[0.5, 0.2]);
         assert!((m - (2.0 + 0.5 - 0.1 + 0.025 + 0.1875)).abs() < 1e-12, "{m}");
+        assert_eq!(s.predict_mean(&[0.5, 0.2]).to_bits(), m.to_bits());
         assert!(v > 0.0 && v < 0.01, "{v}");
         // A level variance adds to every prediction.
         let (_, w) = Surrogate::fit(&points, &y, &[2, 1], 0.01, 0.002)?.predict(&[0.5, 0.2]);
