@@ -55,13 +55,14 @@
 //! Without either, no effect is named, whatever the scores say.
 
 use dem_stats::{NelderMeadOptions, optimize::NelderMeadWorkspace, optimize::nelder_mead};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 use super::observations::Observable;
+use super::synthetic::normal;
 
 /// Ridge weight pulling undetermined parameters to the calibrated optimum (see the module docs).
 pub const RIDGE: f64 = 0.01;
@@ -395,13 +396,6 @@ pub fn null_margin_threshold(
     Some(margins[k] * (1.0 - t) + upper * t)
 }
 
-/// A standard normal deviate (Box–Muller).
-fn normal(rng: &mut Pcg64) -> f64 {
-    let u1: f64 = rng.random::<f64>().max(1e-300);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 /// The outcome of ranking.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Ranking {
@@ -414,8 +408,6 @@ pub struct Ranking {
     pub gap_held_out_only: bool,
     /// The null model's score less the best effect's, when both are scored.
     pub held_out_margin: Option<f64>,
-    /// The margin the held-out route needs (see the module docs).
-    pub held_out_threshold: f64,
     /// The margin noise alone exceeds 1 % of the time ([`null_margin_threshold`]), where it was
     /// drawn (only when the held-out route alone would establish the gap).
     pub noise_margin: Option<f64>,
@@ -461,10 +453,7 @@ pub fn rank(
             .filter(|&i| assessments[i].score.is_some_and(|s| s - best_score < SEPARATION))
             .collect()
     };
-    let best_effect = order.iter().copied().find(|&i| i != 0);
-    let held_out_margin = best_effect
-        .and_then(|b| Some(assessments[0].score? - assessments[b].score?))
-        .filter(|m| m.is_finite());
+    let held_out_margin = margin_of(assessments);
     let held_out = best.is_some_and(|b| b != 0)
         && undetermined.is_none()
         && held_out_margin.is_some_and(|m| m > held_out_threshold);
@@ -478,7 +467,6 @@ pub fn rank(
         significant_gap,
         gap_held_out_only: significant_gap && !in_sample,
         held_out_margin,
-        held_out_threshold,
         noise_margin: None,
         named,
         not_separated,
@@ -539,9 +527,7 @@ mod tests {
         for c in 0..3 {
             for o in [Observable::Angle, Observable::Height] {
                 let (y, _) = model.predict(c, o, &x).unwrap_or((0.0, 0.0));
-                // Gaussian noise of sd 0.1 from a Box–Muller pair.
-                let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-12), rng.random());
-                let noise = 0.1 * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+                let noise = 0.1 * normal(&mut rng);
                 out.push(Target { condition: c, observable: o, value: y + noise, sigma: 0.1 });
             }
         }

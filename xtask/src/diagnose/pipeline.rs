@@ -339,10 +339,10 @@ impl Plan {
         let null = &models[0];
         let mut conditions = Vec::new();
         // Design seed r's runs are anchored by replicate r (see `SeedAnchor`).
-        let anchor = |replicates: &[usize], mine: &[(Vec<f64>, usize, usize)]| {
+        let anchor = |replicates: &[usize], mine: &[(Vec<f64>, usize, Option<usize>)]| {
             (!replicates.is_empty()).then(|| SeedAnchor {
                 replicates: replicates.to_vec(),
-                design_seed_of: mine.iter().map(|&(_, j, r)| (j, r)).collect(),
+                design_seed_of: mine.iter().filter_map(|&(_, j, r)| Some((j, r?))).collect(),
             })
         };
         for input in inputs {
@@ -356,7 +356,7 @@ impl Plan {
             let mut runs = Vec::new();
             let mut anchors = Vec::new();
             for m in &models {
-                // (point, job, design seed index)
+                // (point, job, design seed index; `None` for a replicate of no design seed)
                 let mut mine = Vec::new();
                 for r in 0..design_seeds {
                     for x in m.design(setup) {
@@ -368,7 +368,7 @@ impl Plan {
                         } else {
                             format!("{} {} {:?} seed {}", input.name, m.name, x, r + 1)
                         };
-                        mine.push((x, jobs.add(label, s)?, r));
+                        mine.push((x, jobs.add(label, s)?, Some(r)));
                     }
                 }
                 let switch = m.effect.is_some_and(|i| !setup.effects[i].has_parameter());
@@ -385,20 +385,19 @@ impl Plan {
                 } else {
                     reps.clone()
                 };
-                // The origin run of a design seed is that seed's design point at the origin.
+                // The origin run of a design seed is that seed's design point at the origin; the
+                // other replicates belong to no design seed.
                 mine.extend(
-                    own_reps.iter().take(design_seeds).enumerate().map(|(r, &j)| (o.clone(), j, r)),
+                    own_reps
+                        .iter()
+                        .enumerate()
+                        .map(|(r, &j)| (o.clone(), j, (r < design_seeds).then_some(r))),
                 );
                 // A design point that coincides with a replicate is one run, counted once.
                 mine.sort_by_key(|(_, j, _)| *j);
                 mine.dedup_by_key(|(_, j, _)| *j);
                 anchors.push(anchor(&own_reps, &mine));
-                let mut all: Vec<(Vec<f64>, usize)> =
-                    mine.into_iter().map(|(x, j, _)| (x, j)).collect();
-                all.extend(own_reps.iter().skip(design_seeds).map(|&j| (o.clone(), j)));
-                all.sort_by_key(|(_, j)| *j);
-                all.dedup_by_key(|(_, j)| *j);
-                runs.push(all);
+                runs.push(mine.into_iter().map(|(x, j, _)| (x, j)).collect());
             }
             conditions.push(PlannedCondition {
                 name: input.name.clone(),

@@ -55,11 +55,14 @@ fn terms_for(degrees: &[usize]) -> Vec<Vec<u8>> {
     terms
 }
 
+/// The value of one term (the exponent of each factor) at `x`.
+fn term(t: &[u8], x: &[f64]) -> f64 {
+    t.iter().zip(x).map(|(&e, &v)| v.powi(i32::from(e))).product()
+}
+
 fn row(terms: &[Vec<u8>], x: &[f64], out: &mut Vec<f64>) {
     out.clear();
-    for t in terms {
-        out.push(t.iter().zip(x).map(|(&e, &v)| v.powi(i32::from(e))).product());
-    }
+    out.extend(terms.iter().map(|t| term(t, x)));
 }
 
 impl Surrogate {
@@ -124,12 +127,7 @@ impl Surrogate {
     /// The prediction's mean alone, without allocating: what a fit's objective needs (the same
     /// bits as [`Surrogate::predict`]'s mean).
     pub fn predict_mean(&self, x: &[f64]) -> f64 {
-        self.terms
-            .iter()
-            .map(|t| t.iter().zip(x).map(|(&e, &v)| v.powi(i32::from(e))).product::<f64>())
-            .zip(&self.beta)
-            .map(|(a, b)| a * b)
-            .sum()
+        self.terms.iter().map(|t| term(t, x)).zip(&self.beta).map(|(a, b)| a * b).sum()
     }
 }
 

@@ -67,19 +67,28 @@ impl LawVisitor for StudyScale {
     type Output = Result<serde_json::Value>;
     fn visit<L: ContactLaw + 'static>(self, law: L) -> Result<serde_json::Value> {
         let mut world = decks::study_scale_world(law, self.seed)?;
-        let start = Instant::now();
-        world.run(self.steps)?;
-        let wall_s = start.elapsed().as_secs_f64();
-        Ok(json!({
-            "bodies": world.body_count(),
-            "spheres": world.sphere_count(),
-            "neighbour_pairs": world.neighbour_pairs(),
-            "steps": self.steps,
-            "wall_s": wall_s,
-            "time_step": world.time_step(),
-            "peak_rss_mib": peak_rss_mib(),
-        }))
+        memory_run(&mut world, self.steps)
     }
+}
+
+/// Runs `steps` steps and reports the system's size, neighbour pairs, wall time, time step and
+/// the process's peak memory.
+fn memory_run<L: ContactLaw>(
+    world: &mut dem_integrator::World<L>,
+    steps: u64,
+) -> Result<serde_json::Value> {
+    let start = Instant::now();
+    world.run(steps)?;
+    let wall_s = start.elapsed().as_secs_f64();
+    Ok(json!({
+        "bodies": world.body_count(),
+        "spheres": world.sphere_count(),
+        "neighbour_pairs": world.neighbour_pairs(),
+        "steps": steps,
+        "wall_s": wall_s,
+        "time_step": world.time_step(),
+        "peak_rss_mib": peak_rss_mib(),
+    }))
 }
 
 /// The dense study system: settles one tile, then runs the tiled full-scale bed.
@@ -143,22 +152,12 @@ impl<T: ContactLaw> LawVisitor for TiledStudyScale<'_, T> {
     type Output = Result<serde_json::Value>;
     fn visit<L: ContactLaw + 'static>(self, law: L) -> Result<serde_json::Value> {
         let mut world = decks::study_scale_tiled_world(law, self.tile)?;
-        let start = Instant::now();
-        world.run(self.steps)?;
-        let wall_s = start.elapsed().as_secs_f64();
+        let mut out = memory_run(&mut world, self.steps)?;
         let spheres = world.sphere_count() as f64;
-        Ok(json!({
-            "bodies": world.body_count(),
-            "spheres": world.sphere_count(),
-            "neighbour_pairs": world.neighbour_pairs(),
-            "neighbour_pairs_per_sphere": world.neighbour_pairs() as f64 / spheres,
-            "contacts": world.contacts(),
-            "contacts_per_sphere": world.contacts() as f64 / spheres,
-            "steps": self.steps,
-            "wall_s": wall_s,
-            "time_step": world.time_step(),
-            "peak_rss_mib": peak_rss_mib(),
-        }))
+        out["neighbour_pairs_per_sphere"] = json!(world.neighbour_pairs() as f64 / spheres);
+        out["contacts"] = json!(world.contacts());
+        out["contacts_per_sphere"] = json!(world.contacts() as f64 / spheres);
+        Ok(out)
     }
 }
 
