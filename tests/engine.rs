@@ -5,7 +5,8 @@
 //! checks exact, and a half-space wall written here, so that they test the engine alone.
 
 use dem_contact::{
-    BodyPair, ContactForce, ContactLaw, Kinematics, Material, PairCoefficients, ParamError,
+    BodyPair, ContactForce, ContactLaw, Kinematics, LawSpec, Material, PairCoefficients,
+    ParamError, RollingSpec,
 };
 use dem_geometry::{Aabb, Wall, WallContact};
 use dem_integrator::reference_law::{LinearPair, LinearSpringLaw};
@@ -854,17 +855,17 @@ fn fnv1a(bytes: &[u8]) -> u64 {
         .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
-#[test]
-fn results_change_only_with_the_engine_revision() {
-    // A frozen copy of the ball-count study's 7-ball straw pour (HSCM, funnel, plate) for 0.3 s:
-    // enough insertions, contacts and wall hits that any change to the time-step rule, the force sums
-    // or a law shows in the bits. When this fails after a deliberate change, bump
-    // `dem_integrator::ENGINE_REVISION` (stored calibration results are keyed on it) and record
-    // the new fingerprint here.
+/// The engine-revision fingerprint of the frozen scenario run for 0.3 s, with its own law or
+/// with `law` in its place: (revision, steps, FNV-1a of the final state's CSV).
+fn fingerprint(law: Option<LawSpec>, tag: &str) -> (u32, u64, u64) {
     let frozen = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fingerprint.scenario.ron");
     let mut loaded = LoadedScenario::from_file(&frozen).unwrap();
     loaded.scenario.time.max_time = 0.3;
-    let out = std::env::temp_dir().join(format!("peanut-dem-revision-{}", std::process::id()));
+    if let Some(law) = law {
+        loaded.scenario.law = law;
+    }
+    let out =
+        std::env::temp_dir().join(format!("peanut-dem-revision-{tag}-{}", std::process::id()));
     let options = RunOptions { threads: 2, out_dir: out.clone(), resume: false, stop_at: None };
     let result = run_scenario(&loaded, &options, &mut |_| {}).unwrap();
     let state = std::fs::read(out.join("final.csv")).unwrap();
@@ -873,11 +874,32 @@ fn results_change_only_with_the_engine_revision() {
         "only {} bodies inserted: the fingerprint would see little",
         result.inserted
     );
-    let fingerprint = (dem_integrator::ENGINE_REVISION, result.steps, fnv1a(&state));
     let _ = std::fs::remove_dir_all(&out);
+    (dem_integrator::ENGINE_REVISION, result.steps, fnv1a(&state))
+}
+
+#[test]
+fn results_change_only_with_the_engine_revision() {
+    // A frozen copy of the ball-count study's 7-ball straw pour (HSCM, funnel, plate) for 0.3 s:
+    // enough insertions, contacts and wall hits that any change to the time-step rule, the force sums
+    // or a law shows in the bits. When this fails after a deliberate change, bump
+    // `dem_integrator::ENGINE_REVISION` (stored calibration results are keyed on it) and record
+    // the new fingerprint here.
     assert_eq!(
-        fingerprint,
+        fingerprint(None, "hscm"),
         (3, 4549, 12_930_389_437_228_711_501),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}
+
+#[test]
+fn hertz_mindlin_results_change_only_with_the_engine_revision() {
+    // The same pour with the alternative law, Hertz–Mindlin with EPSD rolling (the benchmark
+    // decks' law): its normal, tangential and rolling code and its time-step rule are not on
+    // the HSCM path, so they need a fingerprint of their own.
+    assert_eq!(
+        fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
+        (3, 17_276, 2_349_989_880_166_936_157),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

@@ -253,6 +253,9 @@ where
         self.energy_brought_in = s.energy_brought_in;
         self.needs_rebuild = s.needs_rebuild;
         self.bodies = s.bodies;
+        for b in &mut self.bodies {
+            b.inverse_mass = 1.0 / b.mass;
+        }
         self.dynamics = s.dynamics;
         self.spheres = s.spheres;
         (self.pose, self.motion) = s.kin.iter().map(SphereKin::split).unzip();
