@@ -109,4 +109,22 @@ mod tests {
         std::fs::remove_dir_all(&dir)?;
         Ok(())
     }
+
+    #[test]
+    fn stored_floats_read_back_to_the_bit() -> Result<()> {
+        // A result read from the store must equal the one computed, or a rerun that reuses
+        // stored piles would analyse slightly different numbers than the run that made them.
+        // serde_json's default float parser misreads about one value in ten by an ulp; the
+        // workspace enables `float_roundtrip`.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let values: Vec<f64> = (0..10_000)
+            .map(|_| rng.random::<f64>() * 10f64.powi(rng.random_range(-6..3)))
+            .collect();
+        let back: Vec<f64> = serde_json::from_slice(&serde_json::to_vec(&values)?)?;
+        let differing =
+            values.iter().zip(&back).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
+        assert_eq!(differing, 0, "{differing} of {} values changed on the way back", values.len());
+        Ok(())
+    }
 }
