@@ -53,7 +53,7 @@
 //!   test at 0.05 the false-alarm rate would be at most 0.06 if the surrogates were exact.
 //!   **Known weakness:** they are not. The bootstrap takes the null surrogate as the truth, so
 //!   it sees none of that surrogate's own error, and on the self-test's real surrogates it
-//!   understates the margins noise gives: the held-out route named an effect in 3 of 12 null
+//!   understates the margins noise gives: the held-out route named an effect in 3 of 15 null
 //!   cases whose bootstrap 1 % point was below 10 (VALIDATION D2). The route stays because the
 //!   rolling-model switch is found only through it (in-sample p up to 0.26).
 //!
