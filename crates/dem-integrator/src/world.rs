@@ -167,8 +167,9 @@ pub(crate) struct BodyStatic {
     pub template: u32,
     pub scale: f64,
     pub mass: f64,
-    /// `1 / mass`, kept so that the two half kicks of every step do not each divide (a division's
-    /// latency was a tenth of the summation pass); not stored in checkpoints, which set it again.
+    /// `1 / mass`, kept so that the two half kicks of every step do not each divide (with the
+    /// shallower health check, the integrate pass of the sphere benchmark went from 6.5 s to
+    /// 5.4 s; VALIDATION E14); not stored in checkpoints, which set it again on loading.
     #[serde(skip)]
     pub inverse_mass: f64,
     pub inverse_moments: Vector3<f64>,
