@@ -563,22 +563,17 @@ mod tests {
         // On 100 fresh null data sets the margin exceeds it about once (α = 0.01): 5 or more
         // has a binomial probability of 0.3 % (the threshold itself is a bootstrap estimate,
         // hence the slack).
-        let exceed = (100..200)
-            .filter(|&seed| {
+        let margins: Vec<f64> = (100..200)
+            .filter_map(|seed| {
                 let fresh = targets(None, seed);
                 let b: Vec<Assessment> = MODELS.iter().map(|m| assess(m, &fresh)).collect();
-                margin_of(&b).is_some_and(|m| m > threshold)
+                margin_of(&b)
             })
-            .count();
+            .collect();
+        let exceed = margins.iter().filter(|&&m| m > threshold).count();
         assert!(exceed < 5, "{exceed} of 100 null margins above {threshold}");
         // And it is not vacuous: some null margins come within a factor of two of it.
-        let below_half = (100..200)
-            .filter(|&seed| {
-                let fresh = targets(None, seed);
-                let b: Vec<Assessment> = MODELS.iter().map(|m| assess(m, &fresh)).collect();
-                margin_of(&b).is_some_and(|m| m > 0.5 * threshold)
-            })
-            .count();
+        let below_half = margins.iter().filter(|&&m| m > 0.5 * threshold).count();
         assert!(below_half > 0, "every null margin is far below {threshold}");
     }
 
