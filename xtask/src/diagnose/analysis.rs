@@ -11,10 +11,12 @@
 //! - *Stochastic*: the repeat scatter of the simulations at the calibrated optimum (the
 //!   `replicates`), pooled over conditions (pure error).
 //! - *Surrogate*: each surrogate's prediction variance (see [`super::surrogate`]), and at the
-//!   optimum its difference from the replicates' mean. The design points share one seed, so
-//!   before the fit their common seed offset, measured at the origin against the replicates, is
-//!   taken off ([`SeedAnchor`]): otherwise one pile's scatter would sit in every prediction as a
-//!   bias that the prediction variance, which assumes independent runs, does not show.
+//!   optimum its difference from the replicates' mean. The runs enter the fit as they are,
+//!   independent piles: the design points share their seeds, but a seed's deviation does not
+//!   carry from one design point to another (over the full self-test's 459 design piles the
+//!   correlation of two points' seed deviations averages −0.05 to 0.07 for every observable but
+//!   the mass, 0.24; VALIDATION D8; each report shows it), so the seeds are no common random
+//!   numbers to correct for.
 //! - *Image method*: the mean difference between the silhouette angle and the geometric angle
 //!   over every simulated pile, reported beside the angle (photos and silhouettes are measured by
 //!   the same code, so it is not added to the observation's uncertainty).
@@ -31,8 +33,12 @@ use serde::Serialize;
 
 use super::fit::{self, Assessment, Model, Residual, Target};
 use super::observations::{Observable, Observations};
-use super::pipeline::{PileValues, Plan, SeedAnchor, Setup};
+use super::pipeline::{PileValues, Plan, Setup};
 use super::surrogate::Surrogate;
+
+/// Every job's observables, read at its condition's profile bands: `responses[job]` (empty for
+/// a job of no condition, such as a self-test's synthetic physical tests).
+pub type Responses = Vec<BTreeMap<Observable, f64>>;
 
 /// Surrogates of every model at every condition.
 pub struct Surfaces {
@@ -52,6 +58,12 @@ pub struct Surfaces {
     pub blocked: usize,
     /// Piles that hit `max_time` unsettled.
     pub unsettled: usize,
+    /// What the surrogates were fitted to (the simulation bootstrap refits them to redrawn
+    /// responses, see [`super::bootstrap`]).
+    pub responses: Responses,
+    /// Per observable: how far a seed's deviation carries between design points, and the
+    /// pairs of points behind it (see [`seed_correlation`]; empty with fewer than three seeds).
+    pub seed_correlation: BTreeMap<Observable, (f64, usize)>,
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -62,61 +74,110 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
-/// Each design seed's offset from the mean over the replicate seeds at a model's origin (see
-/// [`SeedAnchor`]), and how many replicates that mean has; `None` unless every design seed's
-/// origin run and at least one other replicate have the value.
-fn seed_offsets_of(
-    anchor: Option<&SeedAnchor>,
-    values: &[PileValues],
-    o: Observable,
-    radii: Option<&[f64]>,
-) -> Option<(Vec<f64>, usize)> {
-    let anchor = anchor?;
-    let seeds = anchor.design_seed_of.values().max().map_or(0, |r| r + 1);
-    let design: Vec<f64> = anchor
-        .replicates
-        .iter()
-        .take(seeds)
-        .map(|&j| values[j].value(o, radii))
-        .collect::<Option<_>>()?;
-    let all: Vec<f64> =
-        anchor.replicates.iter().filter_map(|&j| values[j].value(o, radii)).collect();
-    if design.len() < seeds || all.len() < 2 {
-        return None;
+/// How far a seed's deviation carries from one design point to another: per observable, the
+/// mean over pairs of design points (one model, one condition) of the correlation between their
+/// deviations from their own mean over the design seeds, and the number of pairs. Independent
+/// piles give about 0, a seed offset shared by every point (common random numbers) 1. Needs
+/// three design seeds or more (with two, every deviation pair is ±1); a pair of points shared by
+/// several models counts once.
+fn seed_correlation(plan: &Plan, responses: &Responses) -> BTreeMap<Observable, (f64, usize)> {
+    let mut sums: BTreeMap<Observable, (f64, usize)> = BTreeMap::new();
+    for c in &plan.conditions {
+        let mut seen = std::collections::BTreeSet::new();
+        for (runs, seeds) in c.runs.iter().zip(&c.run_seeds) {
+            let Some(seeds) = seeds else { continue };
+            // Each design point's jobs by design seed.
+            let mut points: Vec<(Vec<u64>, BTreeMap<usize, usize>)> = Vec::new();
+            for (x, j) in runs {
+                let Some(r) = seeds.design_seed(*j) else { continue };
+                let key: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
+                match points.iter_mut().find(|(k, _)| *k == key) {
+                    Some((_, by_seed)) => {
+                        by_seed.insert(r, *j);
+                    }
+                    None => points.push((key, BTreeMap::from([(r, *j)]))),
+                }
+            }
+            let count = points.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
+            if count < 3 {
+                continue;
+            }
+            let complete: Vec<Vec<usize>> = points
+                .into_iter()
+                .filter(|(_, s)| s.len() == count)
+                .map(|(_, s)| s.into_values().collect())
+                .collect();
+            for o in Observable::ALL {
+                let deviations: Vec<Option<Vec<f64>>> = complete
+                    .iter()
+                    .map(|jobs| {
+                        let v: Vec<f64> = jobs
+                            .iter()
+                            .map(|&j| responses[j].get(&o).copied())
+                            .collect::<Option<_>>()?;
+                        let mean = v.iter().sum::<f64>() / v.len() as f64;
+                        let d: Vec<f64> = v.iter().map(|x| x - mean).collect();
+                        (d.iter().any(|x| *x != 0.0)).then_some(d)
+                    })
+                    .collect();
+                for a in 0..complete.len() {
+                    for b in a + 1..complete.len() {
+                        let (Some(da), Some(db)) = (&deviations[a], &deviations[b]) else {
+                            continue;
+                        };
+                        let pair = (
+                            o,
+                            complete[a].clone().min(complete[b].clone()),
+                            complete[a].clone().max(complete[b].clone()),
+                        );
+                        if !seen.insert(pair) {
+                            continue;
+                        }
+                        let dot: f64 = da.iter().zip(db).map(|(x, y)| x * y).sum();
+                        let norm = |d: &[f64]| d.iter().map(|x| x * x).sum::<f64>().sqrt();
+                        let e = sums.entry(o).or_insert((0.0, 0));
+                        e.0 += dot / (norm(da) * norm(db));
+                        e.1 += 1;
+                    }
+                }
+            }
+        }
     }
-    let mean = all.iter().sum::<f64>() / all.len() as f64;
-    Some((design.iter().map(|d| d - mean).collect(), all.len()))
+    sums.into_iter().map(|(o, (sum, n))| (o, (sum / n as f64, n))).collect()
+}
+
+/// The observables of every job of the plan's conditions.
+fn responses_of(plan: &Plan, values: &[PileValues]) -> Responses {
+    let mut out = vec![BTreeMap::new(); values.len()];
+    for c in &plan.conditions {
+        let radii = c.profile_radii.as_deref();
+        let jobs = c.replicates.iter().chain(c.runs.iter().flatten().map(|(_, j)| j));
+        for &j in jobs {
+            let Some(v) = values.get(j) else { continue };
+            if out[j].is_empty() {
+                out[j] = Observable::ALL
+                    .into_iter()
+                    .filter_map(|o| Some((o, v.value(o, radii)?)))
+                    .collect();
+            }
+        }
+    }
+    out
 }
 
 impl Surfaces {
     /// Fits every surrogate of the plan from the piles' values (indexed like the jobs).
     pub fn fit(setup: &Setup, plan: &Plan, values: &[PileValues]) -> Self {
-        let mut pure: BTreeMap<Observable, (f64, usize)> = BTreeMap::new();
-        let mut optimum = Vec::new();
-        let mut azimuth_sd = Vec::new();
+        let mut out = Self::from_responses(setup, plan, responses_of(plan, values));
         for c in &plan.conditions {
-            let radii = c.profile_radii.as_deref();
-            let mut here = BTreeMap::new();
-            for o in Observable::ALL {
-                let v: Vec<f64> =
-                    c.replicates.iter().filter_map(|&j| values[j].value(o, radii)).collect();
-                if v.len() < 2 {
-                    continue;
-                }
-                let (m, sd) = mean_sd(&v);
-                let e = pure.entry(o).or_insert((0.0, 0));
-                e.0 += sd * sd * (v.len() - 1) as f64;
-                e.1 += v.len() - 1;
-                here.insert(o, (m, sd, v.len()));
-            }
-            optimum.push(here);
             let sds: Vec<f64> = c
                 .replicates
                 .iter()
                 .filter(|&&j| values[j].azimuth_angles.len() > 1)
                 .map(|&j| mean_sd(&values[j].azimuth_angles).1)
                 .collect();
-            azimuth_sd.push((!sds.is_empty()).then(|| sds.iter().sum::<f64>() / sds.len() as f64));
+            out.azimuth_sd
+                .push((!sds.is_empty()).then(|| sds.iter().sum::<f64>() / sds.len() as f64));
         }
         let mut warnings = Vec::new();
         for c in &plan.conditions {
@@ -135,40 +196,61 @@ impl Surfaces {
                 ));
             }
         }
+        warnings.append(&mut out.warnings);
+        out.warnings = warnings;
+        let diffs: Vec<f64> =
+            values.iter().filter_map(|v| Some(v.angle? - v.geometric_angle?)).collect();
+        out.image_check = (diffs.len() >= 2).then(|| {
+            let (m, s) = mean_sd(&diffs);
+            (m, s, diffs.len())
+        });
+        out.blocked = values.iter().filter(|v| v.blocked).count();
+        out.unsettled = values.iter().filter(|v| !v.settled).count();
+        out.seed_correlation = seed_correlation(plan, &out.responses);
+        out
+    }
+
+    /// Fits every surrogate of the plan to a table of responses (the pile-level fields, the
+    /// image check, azimuth scatter and run health, stay empty: [`Surfaces::fit`] fills them).
+    pub fn from_responses(setup: &Setup, plan: &Plan, responses: Responses) -> Self {
+        let mut pure: BTreeMap<Observable, (f64, usize)> = BTreeMap::new();
+        let mut optimum = Vec::new();
+        for c in &plan.conditions {
+            let mut here = BTreeMap::new();
+            for o in Observable::ALL {
+                let v: Vec<f64> =
+                    c.replicates.iter().filter_map(|&j| responses[j].get(&o).copied()).collect();
+                if v.len() < 2 {
+                    continue;
+                }
+                let (m, sd) = mean_sd(&v);
+                let e = pure.entry(o).or_insert((0.0, 0));
+                e.0 += sd * sd * (v.len() - 1) as f64;
+                e.1 += v.len() - 1;
+                here.insert(o, (m, sd, v.len()));
+            }
+            optimum.push(here);
+        }
         let pure_error: BTreeMap<Observable, (f64, usize)> =
             pure.into_iter().map(|(o, (ss, df))| (o, (ss / df.max(1) as f64, df))).collect();
+        let mut warnings = Vec::new();
         let mut fits = Vec::new();
         for c in &plan.conditions {
-            let radii = c.profile_radii.as_deref();
             let mut per_model = Vec::new();
             for (mi, m) in plan.models.iter().enumerate() {
                 let degrees = m.degrees(setup);
                 let mut per_obs = BTreeMap::new();
-                let anchor = c.anchors[mi].as_ref();
                 for o in Observable::ALL {
                     let noise = pure_error.get(&o).map_or(0.0, |p| p.0);
-                    // With the design seed's offset known, the design-seed runs less the offset
-                    // carry the level of the mean over the replicate seeds; the other replicates
-                    // are already in that mean and stay out of the fit.
-                    let anchored = anchor.zip(seed_offsets_of(anchor, values, o, radii));
                     let mut points = Vec::new();
                     let mut y = Vec::new();
                     for (x, j) in &c.runs[mi] {
-                        let shift = match &anchored {
-                            Some((a, (offsets, _))) => match a.design_seed(*j) {
-                                Some(r) => offsets[r],
-                                None => continue,
-                            },
-                            None => 0.0,
-                        };
-                        if let Some(v) = values[*j].value(o, radii) {
+                        if let Some(v) = responses[*j].get(&o) {
                             points.push(x.clone());
-                            y.push(v - shift);
+                            y.push(*v);
                         }
                     }
-                    let level_variance =
-                        anchored.as_ref().map_or(0.0, |(_, (_, n))| noise / *n as f64);
-                    match Surrogate::fit(&points, &y, &degrees, noise, level_variance) {
+                    match Surrogate::fit(&points, &y, &degrees, noise) {
                         Ok(s) => {
                             per_obs.insert(o, s);
                         }
@@ -184,21 +266,17 @@ impl Surfaces {
             }
             fits.push(per_model);
         }
-        let diffs: Vec<f64> =
-            values.iter().filter_map(|v| Some(v.angle? - v.geometric_angle?)).collect();
-        let image_check = (diffs.len() >= 2).then(|| {
-            let (m, s) = mean_sd(&diffs);
-            (m, s, diffs.len())
-        });
         Self {
             fits,
             pure_error,
             optimum,
-            image_check,
-            azimuth_sd,
+            image_check: None,
+            azimuth_sd: Vec::new(),
             warnings,
-            blocked: values.iter().filter(|v| v.blocked).count(),
-            unsettled: values.iter().filter(|v| !v.settled).count(),
+            blocked: 0,
+            unsettled: 0,
+            responses,
+            seed_correlation: BTreeMap::new(),
         }
     }
 
@@ -446,8 +524,14 @@ pub struct Budget {
     pub refit_in_box: BTreeMap<String, f64>,
     /// … and over their design range.
     pub refit: BTreeMap<String, f64>,
-    /// The model-form test: χ², degrees of freedom, p value.
+    /// The model-form test: χ², degrees of freedom, p value from the χ² distribution.
     pub model_form_test: (f64, usize, f64),
+    /// Its p value by the simulation bootstrap, and the replicates behind it (the p value the
+    /// ranking uses, where it could be drawn; see [`super::bootstrap`]).
+    pub model_form_bootstrap: Option<(f64, usize)>,
+    /// Per observable: the mean correlation of seed deviations between design points, and the
+    /// pairs of points (about 0: the runs are independent, as the surrogates assume).
+    pub seed_correlation: BTreeMap<String, (f64, usize)>,
 }
 
 /// Where the gap lies.
@@ -665,25 +749,28 @@ pub fn diagnose(
         (0..plan.models.len()).map(|i| Single::new(setup, plan, surfaces, i)).collect();
     let assessments: Vec<Assessment> = models.iter().map(|m| fit::assess(m, &targets)).collect();
     let null_parameters = models[0].parameters();
-    let mut ranking = fit::rank(&assessments, null_parameters, fit::DECISIVE);
-    // Where the held-out route alone would establish the gap, it must also beat what noise gives
-    // data drawn from the null model's fit. A higher threshold can change nothing else, so the
-    // bootstrap (a few seconds) runs only then.
-    if ranking.gap_held_out_only {
-        let model_refs: Vec<&(dyn fit::Model + Sync)> =
-            models.iter().map(|m| m as &(dyn fit::Model + Sync)).collect();
-        let noise_margin = fit::null_margin_threshold(
-            &model_refs,
-            &assessments[0].fit.x,
-            &targets,
-            setup.config.design.seed,
-        );
-        if let Some(q) = noise_margin {
-            ranking = fit::rank(&assessments, null_parameters, q);
-        }
-        ranking.noise_margin = noise_margin;
-    }
     let model_form_test = fit::model_form_test(&assessments[0], null_parameters);
+    // Both model-form tests are calibrated by the simulation bootstrap where the plan has pile
+    // scatter to resample; otherwise the χ² distribution and, only where the held-out route
+    // alone would establish the gap, the parametric bootstrap.
+    let seed = setup.config.design.seed;
+    let calibration =
+        super::bootstrap::calibrate(setup, plan, surfaces, &targets, &assessments[0].fit, seed);
+    let in_sample_p = calibration.as_ref().map_or(model_form_test.2, |c| c.in_sample_p);
+    let mut ranking = fit::rank(&assessments, in_sample_p, fit::DECISIVE);
+    let noise_margin = match &calibration {
+        Some(c) => c.held_out_threshold,
+        None if ranking.gap_held_out_only => {
+            let refs: Vec<&(dyn fit::Model + Sync)> =
+                models.iter().map(|m| m as &(dyn fit::Model + Sync)).collect();
+            fit::null_margin_threshold(&refs, &assessments[0].fit.x, &targets, seed)
+        }
+        None => None,
+    };
+    if let Some(q) = noise_margin {
+        ranking = fit::rank(&assessments, in_sample_p, q);
+    }
+    ranking.noise_margin = noise_margin;
 
     // Budget at the calibrated optimum.
     let null = &models[0];
@@ -802,6 +889,12 @@ pub fn diagnose(
         refit_in_box: refit_params(&in_box.x),
         refit: refit_params(&design.x),
         model_form_test,
+        model_form_bootstrap: calibration.as_ref().map(|c| (c.in_sample_p, c.replicates)),
+        seed_correlation: surfaces
+            .seed_correlation
+            .iter()
+            .map(|(o, r)| (o.name().to_owned(), *r))
+            .collect(),
     };
 
     // Effects, each against the null model with the same calibrated parameters free.
@@ -1099,39 +1192,45 @@ fn findings(
             ));
         }
     }
-    let (chi2, dof, p) = budget.model_form_test;
+    let (chi2, dof, p_chi2) = budget.model_form_test;
+    let test = match budget.model_form_bootstrap {
+        Some((p, n)) => format!(
+            "χ² = {chi2:.1} on {dof} degrees of freedom; p = {p:.3} by the simulation bootstrap \
+             ({n} replicates, surrogates redrawn), {p_chi2:.3} by the χ² distribution"
+        ),
+        None => format!("χ² = {chi2:.1} on {dof} degrees of freedom, p = {p_chi2:.3}"),
+    };
     let best_effect = ranking.order.iter().copied().find(|&i| i != 0);
     out.push(if ranking.gap_held_out_only {
         let margin = ranking.held_out_margin.unwrap_or(f64::NAN);
         format!(
-            "The calibrated parameters alone fit the data within the combined uncertainty (χ² = \
-             {chi2:.1} on {dof} degrees of freedom, p = {p:.2}), but on held-out conditions {} \
-             predicts {margin:.1} better in score (over {:.0}: very strong evidence; {}): a \
-             model-form gap that the in-sample test, with its wide surrogate uncertainties, \
-             cannot show.",
+            "The calibrated parameters alone fit the data within the combined uncertainty \
+             ({test}), but on held-out conditions {} predicts {margin:.1} better in score (over \
+             {:.0}: very strong evidence; {}): a model-form gap that the in-sample test, with its \
+             wide surrogate uncertainties, cannot show.",
             best_effect.map_or("an effect", |b| plan.models[b].name.as_str()),
             fit::DECISIVE,
             match ranking.noise_margin {
                 Some(q) =>
-                    format!("data drawn from the null model exceed {q:.1} only 1 % of the time"),
+                    format!("data drawn under the null model exceed {q:.1} only 1 % of the time"),
                 None => "the noise's margin could not be drawn".to_owned(),
             }
         )
     } else if ranking.significant_gap {
         format!(
             "The calibrated parameters alone cannot reproduce the data: a significant model-form \
-             gap (χ² = {chi2:.1} on {dof} degrees of freedom, p = {p:.2e})."
+             gap ({test})."
         )
     } else {
         let held_out = match (best_effect, ranking.held_out_margin, ranking.noise_margin) {
-            (Some(b), Some(m), Some(q)) => format!(
+            (Some(b), Some(m), Some(q)) if m > fit::DECISIVE => format!(
                 "; on held-out conditions {} predicts {m:.1} better in score, very strong \
-                 evidence on the BIC scale but short of the {q:.1} that data drawn from the null \
+                 evidence on the BIC scale but short of the {q:.1} that data drawn under the null \
                  model exceed 1 % of the time (six effects to choose from make a large best \
                  margin likely)",
                 plan.models[b].name
             ),
-            (Some(b), Some(m), None) if m > 0.0 => format!(
+            (Some(b), Some(m), _) if m > 0.0 => format!(
                 "; on held-out conditions {} predicts {m:.1} better in score, short of the {:.0} \
                  of very strong evidence",
                 plan.models[b].name,
@@ -1141,7 +1240,7 @@ fn findings(
         };
         format!(
             "No significant model-form gap: the calibrated parameters alone reproduce the data \
-             within the noise (χ² = {chi2:.1} on {dof} degrees of freedom, p = {p:.2}){held_out}."
+             within the noise ({test}){held_out}."
         )
     });
     if conditions < 2 {
@@ -1309,76 +1408,95 @@ mod tests {
     }
 
     #[test]
-    fn the_design_seed_offset_is_taken_off_the_surrogates() -> anyhow::Result<()> {
-        let (setup, obs) = three_conditions(false)?;
-        let (plan, _, mut values) = mock::planned(&setup, &obs)?;
-        // The design seed's pile lies 0.02 rad above the formula wherever it runs; the other two
-        // replicate seeds lie ±0.004 rad about it, so the mean over seeds is formula + 0.02/3.
-        let other_seeds: Vec<usize> =
-            plan.conditions.iter().flat_map(|c| c.replicates[1..].to_vec()).collect();
-        for (j, v) in values.iter_mut().enumerate() {
-            if !other_seeds.contains(&j) {
-                let angle = v.angle.map(|a| a + 0.02);
-                v.angle = angle;
-            }
-        }
-        let surfaces = Surfaces::fit(&setup, &plan, &values);
-        let c = setup.optimum_coded()[0];
-        for (i, condition) in plan.conditions.iter().enumerate() {
-            let cohesion = plan.models.iter().position(|m| m.name == "cohesion").unwrap_or(0);
-            assert!(condition.anchors[cohesion].is_some());
-            let surrogate = &surfaces.fits[i][cohesion][&Observable::Angle];
-            // Cohesion fully on, far from the replicates: without the correction the prediction
-            // would carry the whole 0.02 rad; with it, the mean over seeds. The formula is
-            // linear in both factors, so the quadratic reproduces it to rounding.
-            let (predicted, variance) = surrogate.predict(&[c, 1.0]);
-            let expected = mock::formula(i, c, Some(("cohesion", 1.0))).0 + 0.02 / 3.0;
-            assert!((predicted - expected).abs() < 1e-9, "condition {i}: {predicted} {expected}");
-            // The level's uncertainty (pure error / 3 replicates) is part of the variance.
-            let pure = surfaces.pure_error[&Observable::Angle].0;
-            assert!(variance >= pure / 3.0, "{variance} against {pure}");
-        }
-        Ok(())
-    }
-
-    #[test]
-    fn each_design_seed_is_anchored_by_its_own_replicate() -> anyhow::Result<()> {
+    fn every_run_enters_the_surrogates_as_it_is() -> anyhow::Result<()> {
         let text =
             mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 2");
         let setup = mock::setup_from(&text)?;
         let obs = mock::observations(&(0..3).map(|i| measured(i, false)).collect::<Vec<_>>())?;
         let (plan, _, mut values) = mock::planned(&setup, &obs)?;
         let cohesion = plan.models.iter().position(|m| m.name == "cohesion").unwrap_or(0);
-        // Each seed's piles lie δ_r above the formula (the replicates' own ±0.004 removed), so
-        // the mean over the three replicate seeds is formula + 0.005.
-        let delta = [0.02, -0.01, 0.005];
+        // The first seed's pile at the origin lies 0.03 rad high. The runs are independent, so
+        // that stays at the origin: the cohesion surrogate moves there by the pile's share of
+        // the origin's runs and nowhere by a seed correction.
+        let mut origin_runs = 0;
         for c in &plan.conditions {
-            let level = values[c.replicates[0]].angle;
-            for (r, &j) in c.replicates.iter().enumerate() {
-                values[j].angle = level.map(|a| a + delta[r]);
-            }
-            let Some(anchor) = &c.anchors[cohesion] else { anyhow::bail!("no anchor") };
-            let per_seed = |r: usize| anchor.design_seed_of.values().filter(|&&s| s == r).count();
-            assert!(per_seed(0) > 1 && per_seed(0) == per_seed(1), "{anchor:?}");
-            assert_eq!(anchor.design_seed(c.replicates[2]), None, "the third replicate anchors");
-            for (&j, &r) in &anchor.design_seed_of {
-                if !c.replicates.contains(&j) {
-                    values[j].angle = values[j].angle.map(|a| a + delta[r]);
-                }
-            }
+            let high = c.replicates[0];
+            values[high].angle = values[high].angle.map(|a| a + 0.03);
+            let seeds =
+                c.run_seeds[cohesion].as_ref().ok_or_else(|| anyhow::anyhow!("no seeds"))?;
+            assert_eq!(seeds.design_seed(high), Some(0), "{seeds:?}");
+            origin_runs = c.runs[cohesion].iter().filter(|(_, j)| c.replicates.contains(j)).count();
         }
+        assert_eq!(origin_runs, 3, "every replicate is one of the cohesion model's runs");
         let surfaces = Surfaces::fit(&setup, &plan, &values);
+        let clean = {
+            let (plan, _, values) = mock::planned(&setup, &obs)?;
+            Surfaces::fit(&setup, &plan, &values)
+        };
         let c = setup.optimum_coded()[0];
         for i in 0..plan.conditions.len() {
-            let (predicted, _) = surfaces.fits[i][cohesion][&Observable::Angle].predict(&[c, 1.0]);
-            let expected = mock::formula(i, c, Some(("cohesion", 1.0))).0 + 0.005;
-            assert!((predicted - expected).abs() < 1e-9, "condition {i}: {predicted} {expected}");
+            let shifted = &surfaces.fits[i][cohesion][&Observable::Angle];
+            let plain = &clean.fits[i][cohesion][&Observable::Angle];
+            // Least squares moves the prediction at a run by its leverage times the change: at
+            // the origin the leverage of one of its runs, far from it much less, and the level
+            // of the whole surface not by the 0.03 a seed correction would carry everywhere.
+            let at = |x: &[f64]| shifted.predict(x).0 - plain.predict(x).0;
+            let (origin, far) = (at(&[c, -1.0]), at(&[1.0, 1.0]));
+            assert!(origin > 0.0 && origin < 0.03 / 2.0, "condition {i}: {origin}");
+            assert!(far.abs() < origin, "condition {i}: {far} against {origin}");
         }
-        // More seeds than replicates cannot be anchored.
+        // Any number of design seeds is accepted; none is not.
         let text =
             mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 4");
+        assert!(mock::setup_from(&text).is_ok());
+        let text =
+            mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 0");
         let err = mock::setup_from(&text).err().map(|e| format!("{e:#}")).unwrap_or_default();
         assert!(err.contains("design.seeds"), "{err}");
+        Ok(())
+    }
+
+    #[test]
+    fn the_seed_correlation_tells_a_shared_seed_offset_from_independent_piles() -> anyhow::Result<()>
+    {
+        use rand::SeedableRng;
+        let text =
+            mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 3");
+        let setup = mock::setup_from(&text)?;
+        let obs = mock::observations(&(0..3).map(|i| measured(i, false)).collect::<Vec<_>>())?;
+        let (plan, _, values) = mock::planned(&setup, &obs)?;
+        let seed_of = |j: usize| {
+            plan.conditions
+                .iter()
+                .flat_map(|c| c.run_seeds.iter().flatten())
+                .find_map(|s| s.design_seed(j))
+        };
+        let correlation = |shared: f64| {
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+            let mut piles = values.clone();
+            for (j, v) in piles.iter_mut().enumerate() {
+                // Seed r's offset (shared by all its runs) plus each pile's own scatter.
+                let offset = seed_of(j).map_or(0.0, |r| [0.004, -0.001, -0.003][r]);
+                let own = 0.004 * crate::diagnose::synthetic::normal(&mut rng);
+                v.angle = v.angle.map(|a| a + shared * offset + own);
+            }
+            Surfaces::fit(&setup, &plan, &piles).seed_correlation[&Observable::Angle]
+        };
+        // Independent piles: each pair's correlation has mean 0 and sd 1/√2 (two degrees of
+        // freedom), so over the design's pairs (more than 100, not all independent) the mean
+        // stays well inside ±0.25.
+        let (independent, pairs) = correlation(0.0);
+        assert!(pairs > 100, "{pairs} pairs");
+        assert!(independent.abs() < 0.25, "{independent}");
+        // A seed offset 10× the piles' own scatter: close to 1 (0.99 expected).
+        let (shared, _) = correlation(10.0);
+        assert!(shared > 0.9, "{shared}");
+        // Two design seeds are too few to say.
+        let text =
+            mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 2");
+        let setup = mock::setup_from(&text)?;
+        let (plan, _, values) = mock::planned(&setup, &obs)?;
+        assert!(Surfaces::fit(&setup, &plan, &values).seed_correlation.is_empty());
         Ok(())
     }
 

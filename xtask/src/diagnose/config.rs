@@ -120,13 +120,12 @@ pub struct DesignSettings {
     /// Simulations at the calibrated optimum (effects off) per condition, with different seeds:
     /// their scatter is the stochastic part of the budget and the surrogates' pure error.
     pub replicates: usize,
-    /// Seed of every design simulation (common random numbers: the same packing sequence at
-    /// every design point, so that differences between points are less noisy); replicate `r`
-    /// uses `seed + r`.
+    /// Seed of every design simulation; replicate `r` uses `seed + r`. (The same seed at every
+    /// design point does not make the differences between points less noisy: a pile's seed
+    /// deviation does not carry from one point to another, see [`super::analysis`].)
     pub seed: u64,
-    /// Seeds each design point runs with: `seed`, `seed + 1`, … (default 1). Every design seed's
-    /// offset is measured by its replicate at the origin, so there are at most `replicates`;
-    /// two halve the surrogates' variance from seed scatter at twice the designs' cost.
+    /// Seeds each design point runs with: `seed`, `seed + 1`, … (default 1); two halve the
+    /// surrogates' variance from seed scatter at twice the designs' cost.
     #[serde(default = "one")]
     pub seeds: usize,
 }
@@ -249,13 +248,8 @@ impl DiagnoseConfig {
         if d.replicates < 2 {
             bail!("field `design.replicates`: at least 2, for the repeat scatter");
         }
-        if d.seeds == 0 || d.seeds > d.replicates {
-            bail!(
-                "field `design.seeds`: {} is not in 1..={} (each design seed is anchored by the \
-                 replicate with the same seed)",
-                d.seeds,
-                d.replicates
-            );
+        if d.seeds == 0 {
+            bail!("field `design.seeds`: at least 1");
         }
         for (i, e) in self.effects.iter().enumerate() {
             if self.effects[..i].iter().any(|o| o.effect == e.effect) {

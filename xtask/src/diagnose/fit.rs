@@ -37,25 +37,24 @@
 //!
 //! # Is there a model-form gap at all?
 //! Two tests, either of which establishes one:
-//! - *In sample*: the null model (calibrated parameters only) fitted to every condition leaves χ²
-//!   on n − p degrees of freedom (at least one); its upper-tail probability below 0.05 is a
-//!   significant model-form gap. Its residuals are weighed by the combined uncertainty, surrogate
-//!   included, so with wide surrogates it misses gaps that the held-out predictions show.
+//! - *In sample*: the null model (calibrated parameters only) fitted to every condition leaves a
+//!   χ² on n − p degrees of freedom (at least one); a p value below [`ALPHA`] = 0.05 is a
+//!   significant model-form gap ([`model_form_test`] gives the χ² distribution's p value).
 //! - *Held out*: the best effect's score is more than a threshold below the null model's, with
 //!   its parameters determined. The threshold is the larger of [`DECISIVE`] (Kass & Raftery's
 //!   "very strong" evidence on the BIC scale) and what noise alone gives: the (1 − α) quantile,
-//!   α = [`HELD_OUT_ALPHA`], of the margin over [`NULL_REPLICATES`] parametric-bootstrap data
-//!   sets drawn from the null model's fit (each value its prediction plus Gaussian noise of the
-//!   combined variance σ² + v), every model refitted and rescored on each
-//!   ([`null_margin_threshold`]). The bound alone let one 2.5σ value name an effect in a null
-//!   case: with six effects to choose from, the best of six margins is often large under the
-//!   null, and the bootstrap counts that look-elsewhere effect. Together with the in-sample
-//!   test at 0.05 the false-alarm rate would be at most 0.06 if the surrogates were exact.
-//!   **Known weakness:** they are not. The bootstrap takes the null surrogate as the truth, so
-//!   it sees none of that surrogate's own error, and on the self-test's real surrogates it
-//!   understates the margins noise gives: the held-out route named an effect in 3 of 15 null
-//!   cases whose bootstrap 1 % point was below 10 (VALIDATION D2). The route stays because the
-//!   rolling-model switch is found only through it (in-sample p up to 0.26).
+//!   α = [`HELD_OUT_ALPHA`], of the margin over [`NULL_REPLICATES`] data sets drawn under the
+//!   null model, every model refitted and rescored on each. The bound alone let one 2.5σ value
+//!   name an effect in a null case: with six effects to choose from, the best of six margins is
+//!   often large under the null, and the replicates count that look-elsewhere effect.
+//!
+//! The diagnosis calibrates both tests by the simulation bootstrap ([`super::bootstrap`]), which
+//! redraws the surrogates' piles as well as the observations: the χ² distribution assumes
+//! independent values where one pile moves several observables together, and the parametric
+//! bootstrap here ([`null_margin_threshold`], the fallback where no pile scatter can be
+//! resampled) takes every surrogate as exact. With it, an effect was named in 6 of 30 fresh
+//! null cases of the self-test (VALIDATION D2); with the simulation bootstrap in none of them.
+//! Together the two tests' false-alarm rate is at most α + [`HELD_OUT_ALPHA`] = 0.06.
 //!
 //! Without either, no effect is named, whatever the scores say.
 
@@ -351,18 +350,41 @@ pub fn model_form_test(null: &Assessment, parameters: usize) -> (f64, usize, f64
 }
 
 /// The null score less the best effect's (index 0 is the null model), when both are scored.
-fn margin_of(assessments: &[Assessment]) -> Option<f64> {
+pub fn margin_of(assessments: &[Assessment]) -> Option<f64> {
     let null = assessments.first()?.score?;
     let best = assessments[1..].iter().filter_map(|a| a.score).min_by(f64::total_cmp)?;
     Some(null - best).filter(|m| m.is_finite())
 }
 
+/// [`NULL_REPLICATES`] draws of `draw`, replicate `b` with its own generator seeded from `seed`
+/// and `b`: deterministic on any number of threads.
+pub fn null_replicates<T: Send>(seed: u64, draw: impl Fn(&mut Pcg64) -> T + Sync) -> Vec<T> {
+    (0..NULL_REPLICATES as u64)
+        .into_par_iter()
+        .map(|b| draw(&mut Pcg64::seed_from_u64(seed.wrapping_add(b.wrapping_mul(0x9E37_79B9)))))
+        .collect()
+}
+
+/// The (1 − [`HELD_OUT_ALPHA`]) quantile of the margins noise gave, linear between order
+/// statistics; `None` when fewer than half of the [`NULL_REPLICATES`] gave one.
+pub fn noise_quantile(mut margins: Vec<f64>) -> Option<f64> {
+    if margins.len() * 2 < NULL_REPLICATES {
+        return None;
+    }
+    margins.sort_by(f64::total_cmp);
+    let position = (1.0 - HELD_OUT_ALPHA) * (margins.len() - 1) as f64;
+    let (k, t) = (position.floor() as usize, position.fract());
+    let upper = margins[(k + 1).min(margins.len() - 1)];
+    Some(margins[k] * (1.0 - t) + upper * t)
+}
+
 /// The held-out margin that noise alone exceeds with probability [`HELD_OUT_ALPHA`] if the null
-/// model (`models[0]`, fitted at `null_x`) is true: [`NULL_REPLICATES`] data sets, each target
-/// replaced by the null prediction plus Gaussian noise of variance σ² + v, every model assessed
-/// on each; the (1 − α) quantile of their margins. Deterministic in `seed` on any number of
-/// threads. `None` when the null model cannot predict every target or fewer than half the
-/// replicates give a margin.
+/// model (`models[0]`, fitted at `null_x`) and every surrogate were exact: [`NULL_REPLICATES`]
+/// data sets, each target replaced by the null prediction plus Gaussian noise of variance σ² + v,
+/// every model assessed on each; the (1 − α) quantile of their margins ([`noise_quantile`]).
+/// `None` when the null model cannot predict every target or fewer than half the replicates
+/// give a margin. The diagnosis uses it only where the simulation bootstrap, which also redraws
+/// the surrogates, has no pile scatter to draw from (see [`super::bootstrap`]).
 pub fn null_margin_threshold(
     models: &[&(dyn Model + Sync)],
     null_x: &[f64],
@@ -377,28 +399,16 @@ pub fn null_margin_threshold(
             Some((mean, (t.sigma * t.sigma + v.max(0.0)).sqrt()))
         })
         .collect::<Option<_>>()?;
-    let mut margins: Vec<f64> = (0..NULL_REPLICATES as u64)
-        .into_par_iter()
-        .filter_map(|b| {
-            let mut rng = Pcg64::seed_from_u64(seed.wrapping_add(b.wrapping_mul(0x9E37_79B9)));
-            let replicate: Vec<Target> = targets
-                .iter()
-                .zip(&mean_sd)
-                .map(|(t, &(mean, sd))| Target { value: mean + sd * normal(&mut rng), ..t.clone() })
-                .collect();
-            let assessed: Vec<Assessment> = models.iter().map(|m| assess(*m, &replicate)).collect();
-            margin_of(&assessed)
-        })
-        .collect();
-    if margins.len() * 2 < NULL_REPLICATES {
-        return None;
-    }
-    margins.sort_by(f64::total_cmp);
-    // The (1 − α) quantile, linear between order statistics.
-    let position = (1.0 - HELD_OUT_ALPHA) * (margins.len() - 1) as f64;
-    let (k, t) = (position.floor() as usize, position.fract());
-    let upper = margins[(k + 1).min(margins.len() - 1)];
-    Some(margins[k] * (1.0 - t) + upper * t)
+    let margins = null_replicates(seed, |rng| {
+        let replicate: Vec<Target> = targets
+            .iter()
+            .zip(&mean_sd)
+            .map(|(t, &(mean, sd))| Target { value: mean + sd * normal(rng), ..t.clone() })
+            .collect();
+        let assessed: Vec<Assessment> = models.iter().map(|m| assess(*m, &replicate)).collect();
+        margin_of(&assessed)
+    });
+    noise_quantile(margins.into_iter().flatten().collect())
 }
 
 /// The outcome of ranking.
@@ -427,16 +437,13 @@ pub struct Ranking {
     pub undetermined: Option<usize>,
 }
 
-/// Ranks assessments (index 0 is the null model); the held-out route needs a margin over
-/// `held_out_threshold` (at least [`DECISIVE`]; [`null_margin_threshold`] gives the noise's).
-pub fn rank(
-    assessments: &[Assessment],
-    null_parameters: usize,
-    held_out_threshold: f64,
-) -> Ranking {
+/// Ranks assessments (index 0 is the null model). The in-sample route needs the null fit's
+/// model-form p value (`in_sample_p`: from [`model_form_test`] or a bootstrap) below [`ALPHA`];
+/// the held-out route a margin over `held_out_threshold` (at least [`DECISIVE`];
+/// [`null_margin_threshold`] or the simulation bootstrap gives the noise's).
+pub fn rank(assessments: &[Assessment], in_sample_p: f64, held_out_threshold: f64) -> Ranking {
     let held_out_threshold = held_out_threshold.max(DECISIVE);
-    let (_, _, p) = model_form_test(&assessments[0], null_parameters);
-    let in_sample = p < ALPHA;
+    let in_sample = in_sample_p < ALPHA;
     let mut order: Vec<usize> =
         (0..assessments.len()).filter(|&i| assessments[i].score.is_some()).collect();
     order.sort_by(|&a, &b| {
@@ -539,6 +546,11 @@ mod tests {
         out
     }
 
+    /// The χ² test's p value of the analytic null model (one parameter).
+    fn chi2_p(a: &[Assessment]) -> f64 {
+        model_form_test(&a[0], 1).2
+    }
+
     const MODELS: [Analytic; 3] =
         [Analytic { effect: None }, Analytic { effect: Some(0) }, Analytic { effect: Some(1) }];
 
@@ -548,7 +560,7 @@ mod tests {
         let a: Vec<Assessment> = MODELS.iter().map(|m| assess(m, t)).collect();
         let refs: Vec<&(dyn Model + Sync)> = MODELS.iter().map(|m| m as _).collect();
         let threshold = null_margin_threshold(&refs, &a[0].fit.x, t, 5).unwrap_or(DECISIVE);
-        let r = rank(&a, 1, threshold);
+        let r = rank(&a, chi2_p(&a), threshold);
         (a, r)
     }
 
@@ -624,17 +636,17 @@ mod tests {
     fn a_decisive_held_out_score_is_a_gap_without_the_chi2_test() {
         // χ² 10 on 5 degrees of freedom (p ≈ 0.08): no gap in sample.
         let a = [made(10.0, 40.0, 6, 1), made(5.0, 40.0 - DECISIVE - 0.5, 6, 2)];
-        let r = rank(&a, 1, DECISIVE);
+        let r = rank(&a, chi2_p(&a), DECISIVE);
         assert!(r.significant_gap && r.gap_held_out_only, "{r:?}");
         assert_eq!(r.named, Some(1), "{r:?}");
         // Strong but not decisive: nothing is named.
         let a = [made(10.0, 40.0, 6, 1), made(5.0, 40.0 - DECISIVE + 0.5, 6, 2)];
-        let r = rank(&a, 1, DECISIVE);
+        let r = rank(&a, chi2_p(&a), DECISIVE);
         assert!(!r.significant_gap && !r.gap_held_out_only, "{r:?}");
         assert_eq!(r.named, None, "{r:?}");
         // Decisive but undetermined: still nothing.
         let a = [made(10.0, 40.0, 2, 1), made(0.0, 5.0, 2, 2)];
-        assert_eq!(rank(&a, 1, DECISIVE).named, None);
+        assert_eq!(rank(&a, chi2_p(&a), DECISIVE).named, None);
     }
 
     #[test]
@@ -642,14 +654,14 @@ mod tests {
         // Two values, a significant gap; the effect (two parameters) scores far better than the
         // null (one), but two values cannot determine two parameters.
         let a = [made(30.0, 40.0, 2, 1), made(0.0, 5.0, 2, 2)];
-        let r = rank(&a, 1, DECISIVE);
+        let r = rank(&a, chi2_p(&a), DECISIVE);
         assert!(r.significant_gap);
         assert_eq!(r.named, None, "{r:?}");
         assert_eq!(r.undetermined, Some(1), "{r:?}");
         assert_eq!(r.not_separated, vec![1, 0], "{r:?}");
         // With a third value the same scores name the effect.
         let a = [made(30.0, 40.0, 3, 1), made(0.0, 5.0, 3, 2)];
-        let r = rank(&a, 1, DECISIVE);
+        let r = rank(&a, chi2_p(&a), DECISIVE);
         assert_eq!((r.named, r.undetermined), (Some(1), None), "{r:?}");
     }
 

@@ -13,12 +13,14 @@
 //!   them;
 //! - [`surrogate`]: response surfaces per condition and observable;
 //! - [`fit`]: weighted least squares of the parameters, held-out scores, ranking;
+//! - [`bootstrap`]: what margin noise alone gives, surrogates redrawn with the piles;
 //! - [`analysis`]: the budget, where the gap lies, the effects, the next measurement, findings;
 //! - [`report`]: `report.md`, `summary.json`, `designs.csv`, plots;
 //! - [`run`]: one observations file end to end; [`selftest`]: synthetic tests with a known
 //!   effect; [`synthetic`]: simulated piles written as observations.
 
 pub mod analysis;
+pub mod bootstrap;
 pub mod changes;
 pub mod config;
 pub mod effects;

@@ -257,30 +257,26 @@ pub struct PlannedCondition {
     pub replicates: Vec<usize>,
     /// Per model: the coded points and their jobs (design and replicates).
     pub runs: Vec<Vec<(Vec<f64>, usize)>>,
-    /// Per model: its runs at the origin, one per replicate seed, which anchor the level of its
-    /// surrogates (see [`SeedAnchor`]); `None` without replicates.
-    pub anchors: Vec<Option<SeedAnchor>>,
+    /// Per model: which seed each of its runs used (`designs.csv` shows it); `None` without
+    /// replicates.
+    pub run_seeds: Vec<Option<RunSeeds>>,
 }
 
-/// A model's runs at its origin with the replicate seeds `seed`, `seed + 1`, …, and which of its
-/// runs used which design seed.
+/// Which seed each run of a model used: its runs at the origin with the replicate seeds `seed`,
+/// `seed + 1`, …, and the design seed of every design run.
 ///
-/// Every design point runs with the design seeds (common random numbers), so the differences
-/// between design points are nearly free of seed scatter, but all the runs of one seed share that
-/// seed's offset from the mean over seeds: a whole pile's scatter, which no number of design
-/// points averages away. The origin run of design seed `r` measures its offset,
-/// `y(origin, seed + r) − mean_s y(origin, seed + s)`, and the fit subtracts it from every run
-/// with that seed, leaving the level uncertain by the replicates' standard error instead of one
-/// pile's scatter.
+/// Every design point runs with the same design seeds, but the runs are independent piles all
+/// the same: a seed's deviation does not carry from one design point to another (see
+/// [`super::analysis`]), so nothing is corrected per seed.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SeedAnchor {
+pub struct RunSeeds {
     /// Every origin run, one per replicate seed: `replicates[r]` ran with `seed + r`.
     pub replicates: Vec<usize>,
     /// The design seed (index `r`) of each of the model's runs with one, origin runs included.
     pub design_seed_of: BTreeMap<usize, usize>,
 }
 
-impl SeedAnchor {
+impl RunSeeds {
     /// The design seed index of job `j`, or `None` for a replicate that is not a design seed's.
     pub fn design_seed(&self, j: usize) -> Option<usize> {
         self.design_seed_of.get(&j).copied()
@@ -335,12 +331,11 @@ impl Plan {
         let models = setup.models();
         let seed = setup.config.design.seed;
         let replicates = setup.config.design.replicates;
-        let design_seeds = setup.config.design.seeds.clamp(1, replicates.max(1));
+        let design_seeds = setup.config.design.seeds.max(1);
         let null = &models[0];
         let mut conditions = Vec::new();
-        // Design seed r's runs are anchored by replicate r (see `SeedAnchor`).
-        let anchor = |replicates: &[usize], mine: &[(Vec<f64>, usize, Option<usize>)]| {
-            (!replicates.is_empty()).then(|| SeedAnchor {
+        let record = |replicates: &[usize], mine: &[(Vec<f64>, usize, Option<usize>)]| {
+            (!replicates.is_empty()).then(|| RunSeeds {
                 replicates: replicates.to_vec(),
                 design_seed_of: mine.iter().filter_map(|&(_, j, r)| Some((j, r?))).collect(),
             })
@@ -354,7 +349,7 @@ impl Plan {
                 reps.push(jobs.add(format!("{} optimum #{}", input.name, r + 1), s)?);
             }
             let mut runs = Vec::new();
-            let mut anchors = Vec::new();
+            let mut run_seeds = Vec::new();
             for m in &models {
                 // (point, job, design seed index; `None` for a replicate of no design seed)
                 let mut mine = Vec::new();
@@ -396,7 +391,7 @@ impl Plan {
                 // A design point that coincides with a replicate is one run, counted once.
                 mine.sort_by_key(|(_, j, _)| *j);
                 mine.dedup_by_key(|(_, j, _)| *j);
-                anchors.push(anchor(&own_reps, &mine));
+                run_seeds.push(record(&own_reps, &mine));
                 runs.push(mine.into_iter().map(|(x, j, _)| (x, j)).collect());
             }
             conditions.push(PlannedCondition {
@@ -406,7 +401,7 @@ impl Plan {
                 profile_radii: input.profile_radii.clone(),
                 replicates: reps,
                 runs,
-                anchors,
+                run_seeds,
             });
         }
         Ok(Self { conditions, models })

@@ -150,10 +150,25 @@ pub fn write(
         "\nSimulation repeat scatter (sd of one pile, pooled over conditions): {}.",
         stoch.join(", ")
     );
+    if !b.seed_correlation.is_empty() {
+        let seeds: Vec<String> = b
+            .seed_correlation
+            .iter()
+            .map(|(k, (r, n))| format!("{k} {r:+.2} ({n} pairs)"))
+            .collect();
+        let _ = writeln!(
+            md,
+            "\nHow far a seed's deviation carries between design points (mean correlation; 0 for independent piles, 1 for a shared seed offset): {}.",
+            seeds.join(", ")
+        );
+    }
     let (chi2, dof, p) = b.model_form_test;
+    let bootstrap = b.model_form_bootstrap.map_or(String::new(), |(q, n)| {
+        format!(" by the χ² distribution; p = {q:.3} by the simulation bootstrap ({n} replicates, which the ranking uses)")
+    });
     let _ = writeln!(
         md,
-        "\nModel-form test of the null model: χ² = {chi2:.2} on {dof} df, p = {p:.3}.\n"
+        "\nModel-form test of the null model: χ² = {chi2:.2} on {dof} df, p = {p:.3}{bootstrap}.\n"
     );
 
     let _ = writeln!(md, "## Where the gap lies\n");
@@ -290,12 +305,12 @@ fn write_designs(out: &Path, plan: &Plan, values: &[PileValues]) -> Result<PathB
     }
     text.push_str(",blocked,settled\n");
     for c in &plan.conditions {
-        for ((m, runs), anchor) in plan.models.iter().zip(&c.runs).zip(&c.anchors) {
+        for ((m, runs), seeds) in plan.models.iter().zip(&c.runs).zip(&c.run_seeds) {
             for (x, j) in runs {
                 let v = &values[*j];
                 let point: Vec<String> = x.iter().map(|p| format!("{p:+.3}")).collect();
                 // A design seed's index, else the replicate's (replicate r ran with seed + r).
-                let seed = anchor
+                let seed = seeds
                     .as_ref()
                     .and_then(|a| {
                         a.design_seed(*j).or_else(|| a.replicates.iter().position(|r| r == j))

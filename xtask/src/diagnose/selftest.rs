@@ -350,11 +350,11 @@ fn write(out: &Path, s: &SelftestSummary) -> Result<()> {
     let _ = writeln!(md, "# Diagnosis self-test ({})\n", s.size);
     let _ = writeln!(
         md,
-        "{} cases, {} simulations, {:.0} s. True effect named first in {:.0} % of the effect cases; null cases without a significant gap: {} of {}; median held-out shrink with the named effect: {}.\n",
+        "{} cases, {} simulations, {:.0} s. True effect named first in {} of the effect cases; null cases without a significant gap: {} of {}; median held-out shrink with the named effect: {}.\n",
         s.cases.len(),
         s.simulations,
         s.wall_s,
-        100.0 * s.accuracy,
+        percent(s.accuracy),
         s.null_cases_without_gap.0,
         s.null_cases_without_gap.1,
         s.median_held_out_shrink.map_or("–".into(), |m| format!("{:.0} %", 100.0 * m))
@@ -389,4 +389,9 @@ fn write(out: &Path, s: &SelftestSummary) -> Result<()> {
     md.push_str(&cases.render());
     let path = out.join("report.md");
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))
+}
+
+/// A share as a whole percentage, "–" when there is none (no effect cases).
+pub fn percent(share: f64) -> String {
+    if share.is_finite() { format!("{:.0} %", 100.0 * share) } else { "–".into() }
 }

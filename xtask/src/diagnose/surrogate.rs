@@ -5,10 +5,10 @@
 //! least squares with dem-stats' QR core ([`dem_stats::LeastSquares`]). Its prediction variance
 //! at `x` is `xᵀ(XᵀX)⁻¹x · σ²`, with σ² the larger of the simulations' pooled repeat variance
 //! (pure error, passed in) and the fit's own residual mean square when it has at least two
-//! residual degrees of freedom (lack of fit then shows up as a wider band, not a false precision),
-//! plus a level variance the caller knows from elsewhere (the uncertainty of a seed offset taken
-//! off every run, see [`super::pipeline::SeedAnchor`]). With the pure error given, a saturated
-//! design (as many runs as terms) is enough.
+//! residual degrees of freedom (lack of fit then shows up as a wider band, not a false precision).
+//! The runs are taken as independent (see [`super::analysis`] on why the shared design seeds
+//! are no common random numbers). With the pure error given, a saturated design (as many runs as
+//! terms) is enough.
 
 use anyhow::{Result, bail};
 use dem_stats::LeastSquares;
@@ -22,7 +22,6 @@ pub struct Surrogate {
     beta: Vec<f64>,
     lsq: LeastSquares,
     sigma2: f64,
-    level_variance: f64,
 }
 
 fn terms_for(degrees: &[usize]) -> Vec<Vec<u8>> {
@@ -68,14 +67,12 @@ fn row(terms: &[Vec<u8>], x: &[f64], out: &mut Vec<f64>) {
 impl Surrogate {
     /// Fits `y` at coded `points` with a polynomial whose degree in factor `i` is at most
     /// `degrees[i]` (levels − 1), total degree ≤ 2. `noise_variance` is the pure-error variance
-    /// of one simulation; `level_variance` is added to every prediction's variance. Needs more
-    /// runs than terms, or as many when the pure error is known.
+    /// of one simulation. Needs more runs than terms, or as many when the pure error is known.
     pub fn fit(
         points: &[Vec<f64>],
         y: &[f64],
         degrees: &[usize],
         noise_variance: f64,
-        level_variance: f64,
     ) -> Result<Self> {
         let terms = terms_for(degrees);
         let (n, p) = (points.len(), terms.len());
@@ -113,7 +110,7 @@ impl Surrogate {
         let df = n - p;
         let residual_ms = (df >= 2).then(|| ss / df as f64);
         let sigma2 = noise_variance.max(residual_ms.unwrap_or(0.0));
-        Ok(Self { terms, beta, lsq, sigma2, level_variance: level_variance.max(0.0) })
+        Ok(Self { terms, beta, lsq, sigma2 })
     }
 
     /// Prediction (mean, variance of the mean) at coded `x`.
@@ -121,7 +118,7 @@ impl Surrogate {
         let mut buffer = Vec::with_capacity(self.terms.len());
         row(&self.terms, x, &mut buffer);
         let mean = buffer.iter().zip(&self.beta).map(|(a, b)| a * b).sum();
-        (mean, self.lsq.variance_factor(&buffer) * self.sigma2 + self.level_variance)
+        (mean, self.lsq.variance_factor(&buffer) * self.sigma2)
     }
 
     /// The prediction's mean alone, without allocating: what a fit's objective needs (the same
@@ -147,16 +144,13 @@ mod tests {
         }
         points.push(vec![0.0, -1.0]);
         y.push(2.5);
-        let s = Surrogate::fit(&points, &y, &[2, 1], 0.01, 0.0)?;
+        let s = Surrogate::fit(&points, &y, &[2, 1], 0.01)?;
         let (m, v) = s.predict(&[0.5, 0.2]);
         assert!((m - (2.0 + 0.5 - 0.1 + 0.025 + 0.1875)).abs() < 1e-12, "{m}");
         assert_eq!(s.predict_mean(&[0.5, 0.2]).to_bits(), m.to_bits());
         assert!(v > 0.0 && v < 0.01, "{v}");
-        // A level variance adds to every prediction.
-        let (_, w) = Surrogate::fit(&points, &y, &[2, 1], 0.01, 0.002)?.predict(&[0.5, 0.2]);
-        assert!((w - v - 0.002).abs() < 1e-15, "{w} against {v}");
         // Only two levels of b: a b² term is not part of the model, and asking for it fails.
-        assert!(Surrogate::fit(&points, &y, &[2, 2], 0.01, 0.0).is_err());
+        assert!(Surrogate::fit(&points, &y, &[2, 2], 0.01).is_err());
         Ok(())
     }
 
@@ -164,8 +158,8 @@ mod tests {
     fn a_saturated_design_needs_the_pure_error() -> Result<()> {
         let points = vec![vec![-1.0], vec![0.0], vec![1.0]];
         let y = vec![1.0, 2.0, 4.0];
-        assert!(Surrogate::fit(&points, &y, &[2], 0.0, 0.0).is_err());
-        let s = Surrogate::fit(&points, &y, &[2], 0.01, 0.0)?;
+        assert!(Surrogate::fit(&points, &y, &[2], 0.0).is_err());
+        let s = Surrogate::fit(&points, &y, &[2], 0.01)?;
         let (m, v) = s.predict(&[0.0]);
         // Saturated: the fit passes through every run, and a run's variance is the pure error.
         assert!((m - 2.0).abs() < 1e-12 && (v - 0.01).abs() < 1e-12, "{m} {v}");

@@ -84,8 +84,8 @@ pub fn run(args: Args) -> Result<()> {
         let s = selftest::run(&options, args.quick)?;
         println!("{}", selftest::confusion_table(&s));
         println!(
-            "true effect named first in {:.0} % of {} effect cases; null cases without a significant gap: {} of {}; median held-out shrink {}; {} simulations, {:.0} s",
-            100.0 * s.accuracy,
+            "true effect named first in {} of {} effect cases; null cases without a significant gap: {} of {}; median held-out shrink {}; {} simulations, {:.0} s",
+            selftest::percent(s.accuracy),
             s.cases.iter().filter(|c| c.true_effect.is_some()).count(),
             s.null_cases_without_gap.0,
             s.null_cases_without_gap.1,
