@@ -17,7 +17,9 @@
 //! - *Pile scatter*: whole residual vectors, one pile's deviations of every observable from its
 //!   point's mean (scaled by √(n/(n − 1)) to the scatter of one pile), pooled per condition
 //!   (a low pour onto a wide plate scatters differently from a funnel pour). Resampling vectors
-//!   keeps the correlation between observables and needs no model of it.
+//!   keeps the correlation between observables and needs no model of it. A condition with fewer
+//!   than [`MIN_POOL`] such piles (one design seed leaves only the replicates) draws independent
+//!   Gaussian scatter at the sd pooled over all conditions instead.
 //!
 //! Each replicate gives every simulated job its point's mean plus a resampled residual vector,
 //! refits every surrogate ([`Surfaces::from_responses`]), draws each condition's observations as
@@ -50,23 +52,46 @@ struct Group {
     mean: BTreeMap<Observable, f64>,
 }
 
-/// The bootstrap's world (see the module docs).
+/// A condition with fewer piles of scatter than this draws Gaussian scatter instead (see
+/// [`NullWorld`]): the tail that decides a 5 % test is about one pile in twenty, which a smaller
+/// pool cannot show.
+pub const MIN_POOL: usize = 20;
+
+/// The bootstrap's world (see the module docs). A condition whose pool has fewer than
+/// [`MIN_POOL`] piles (one design seed: only its replicates) draws independent Gaussian scatter
+/// per observable with the sd pooled over every condition's piles instead of resampling them.
 pub struct NullWorld {
     /// Per condition: its groups.
     groups: Vec<Vec<Group>>,
-    /// Per condition: the residual vectors of its piles.
+    /// Per condition: the residual vectors of its piles (empty where it draws Gaussian scatter).
     pools: Vec<Vec<BTreeMap<Observable, f64>>>,
     /// Per condition: the sd of each observable over its pool.
     pool_sd: Vec<BTreeMap<Observable, f64>>,
+    /// The sd of each observable over every condition's piles.
+    pooled_sd: BTreeMap<Observable, f64>,
+}
+
+/// The root mean square of each observable over residual vectors (present in at least two).
+fn rms_of<'a>(
+    vectors: impl Iterator<Item = &'a BTreeMap<Observable, f64>> + Clone,
+) -> BTreeMap<Observable, f64> {
+    let mut sd = BTreeMap::new();
+    for o in Observable::ALL {
+        let v: Vec<f64> = vectors.clone().filter_map(|d| d.get(&o).copied()).collect();
+        if v.len() >= 2 {
+            let ss: f64 = v.iter().map(|x| x * x).sum();
+            sd.insert(o, (ss / v.len() as f64).sqrt());
+        }
+    }
+    sd
 }
 
 impl NullWorld {
-    /// The world of a plan's simulations; `None` when some condition has no pile scatter to
-    /// resample (no design point or replicate with two piles).
+    /// The world of a plan's simulations; `None` when no condition has pile scatter (no design
+    /// point or replicate with two piles).
     pub fn new(plan: &Plan, responses: &Responses) -> Option<Self> {
         let mut groups = Vec::new();
         let mut pools = Vec::new();
-        let mut pool_sd = Vec::new();
         let mut assigned = vec![false; responses.len()];
         for c in &plan.conditions {
             let mut here: Vec<(Vec<u64>, usize, Vec<usize>)> = Vec::new();
@@ -124,30 +149,36 @@ impl NullWorld {
                 }
                 condition_groups.push(Group { jobs, mean });
             }
-            if pool.is_empty() {
-                return None;
-            }
-            let mut sd = BTreeMap::new();
-            for o in Observable::ALL {
-                let v: Vec<f64> = pool.iter().filter_map(|d| d.get(&o).copied()).collect();
-                if v.len() >= 2 {
-                    let ss: f64 = v.iter().map(|x| x * x).sum();
-                    sd.insert(o, (ss / v.len() as f64).sqrt());
-                }
-            }
             groups.push(condition_groups);
             pools.push(pool);
-            pool_sd.push(sd);
         }
-        Some(Self { groups, pools, pool_sd })
+        let pooled_sd = rms_of(pools.iter().flatten());
+        if pooled_sd.is_empty() {
+            return None;
+        }
+        for pool in &mut pools {
+            if pool.len() < MIN_POOL {
+                pool.clear();
+            }
+        }
+        let pool_sd = pools.iter().map(|p| rms_of(p.iter())).collect();
+        Some(Self { groups, pools, pool_sd, pooled_sd })
     }
 
-    /// One replicate's responses: every grouped job its point's mean plus a resampled pile.
+    /// One replicate's responses: every grouped job its point's mean plus a resampled pile (or
+    /// Gaussian scatter, see [`MIN_POOL`]).
     pub fn redraw(&self, responses: &Responses, rng: &mut Pcg64) -> Responses {
         let mut out = responses.clone();
         for (groups, pool) in self.groups.iter().zip(&self.pools) {
             for g in groups {
                 for &j in &g.jobs {
+                    if pool.is_empty() {
+                        for (o, v) in &mut out[j] {
+                            let sd = self.pooled_sd.get(o).copied().unwrap_or(0.0);
+                            *v = g.mean[o] + sd * normal(rng);
+                        }
+                        continue;
+                    }
                     let deviation = &pool[rng.random_range(0..pool.len())];
                     for (o, v) in &mut out[j] {
                         *v = g.mean[o] + deviation.get(o).copied().unwrap_or(0.0);
@@ -159,16 +190,22 @@ impl NullWorld {
     }
 
     /// One replicate's observations: each target's truth plus its σ times a resampled pile of
-    /// its condition in the pool's sds (Gaussian where the pile lacks the observable).
+    /// its condition in the pool's sds (Gaussian where the pile lacks the observable or the
+    /// condition has no pool).
     pub fn observe(&self, targets: &[Target], truth: &[f64], rng: &mut Pcg64) -> Vec<Target> {
-        let draws: Vec<&BTreeMap<Observable, f64>> =
-            self.pools.iter().map(|p| &p[rng.random_range(0..p.len())]).collect();
+        let draws: Vec<Option<&BTreeMap<Observable, f64>>> = self
+            .pools
+            .iter()
+            .map(|p| (!p.is_empty()).then(|| &p[rng.random_range(0..p.len())]))
+            .collect();
         targets
             .iter()
             .zip(truth)
             .map(|(t, &mean)| {
                 let standard = draws
                     .get(t.condition)
+                    .copied()
+                    .flatten()
                     .and_then(|d| d.get(&t.observable))
                     .zip(self.pool_sd.get(t.condition).and_then(|s| s.get(&t.observable)))
                     .filter(|(_, sd)| **sd > 0.0)
@@ -240,12 +277,14 @@ mod tests {
     use super::*;
     use crate::diagnose::mock;
 
-    /// The mock diagnosis with two design seeds, every pile scattered by N(0, 0.004 rad) in
+    /// The mock diagnosis with `design_seeds`, every pile scattered by N(0, 0.004 rad) in
     /// angle and N(0, 0.2 mm) in height (the mock's own replicate spread), and the surfaces
     /// fitted to it.
-    fn noisy(seed: u64) -> anyhow::Result<(Setup, Plan, Surfaces)> {
-        let text =
-            mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 2");
+    fn noisy_with(design_seeds: usize, seed: u64) -> anyhow::Result<(Setup, Plan, Surfaces)> {
+        let text = mock::CONFIG.replace(
+            "replicates: 3, seed: 1",
+            &format!("replicates: 3, seed: 1, seeds: {design_seeds}"),
+        );
         let setup = mock::setup_from(&text)?;
         let conditions: Vec<_> = (0..3)
             .map(|i| {
@@ -268,6 +307,11 @@ mod tests {
         }
         let surfaces = Surfaces::fit(&setup, &plan, &values);
         Ok((setup, plan, surfaces))
+    }
+
+    /// Two design seeds: enough piles of scatter to resample in every condition.
+    fn noisy(seed: u64) -> anyhow::Result<(Setup, Plan, Surfaces)> {
+        noisy_with(2, seed)
     }
 
     /// Angle and height of the three conditions as measured (4 repeats: σ = s/2) with c at
@@ -334,17 +378,14 @@ mod tests {
         Ok(())
     }
 
-    #[test]
-    fn under_the_null_model_the_tests_keep_their_false_alarm_rates() -> anyhow::Result<()> {
-        // Each trial: fresh noisy designs and fresh null data with c drawn in ±0.5. The in-sample
-        // p value is then uniform, so about 5 % fall below 0.05, and the held-out margin exceeds
-        // its threshold about 1 % of the time. Out of 40 trials, 7 or more below 0.05 has a
-        // binomial probability of 1.4 % at the design rate, 3 or more margins over the threshold
-        // 0.8 %.
+    /// Over 40 trials, each with fresh noisy designs (`design_seeds`) and fresh null data with c
+    /// drawn in ±0.5: how many in-sample p values fall below 0.05, how many held-out margins
+    /// exceed their thresholds, and how many p values fall below 0.5.
+    fn null_trials(design_seeds: usize) -> anyhow::Result<(usize, usize, usize)> {
         let mut rng = Pcg64::seed_from_u64(11);
         let (mut low_p, mut over, mut below_half) = (0, 0, 0);
         for trial in 0..40 {
-            let world = noisy(100 + trial)?;
+            let world = noisy_with(design_seeds, 100 + trial)?;
             let c: f64 = rng.random_range(-0.5..0.5);
             let targets = measured(c, None, &mut rng);
             let calibration = calibrated(&world, &targets)?;
@@ -357,10 +398,31 @@ mod tests {
             let threshold = calibration.held_out_threshold.unwrap_or(f64::INFINITY);
             over += usize::from(fit::margin_of(&assessed).is_some_and(|m| m > threshold));
         }
-        assert!(low_p < 7, "{low_p} of 40 null p values below {}", fit::ALPHA);
-        assert!(over < 3, "{over} of 40 null margins above their thresholds");
-        // Not vacuous: about half the p values lie below 0.5.
-        assert!((10..=30).contains(&below_half), "{below_half} of 40 below 0.5");
+        Ok((low_p, over, below_half))
+    }
+
+    #[test]
+    fn under_the_null_model_the_tests_keep_their_false_alarm_rates() -> anyhow::Result<()> {
+        // The in-sample p value is then uniform, so about 5 % fall below 0.05, and the held-out
+        // margin exceeds its threshold about 1 % of the time. Out of 40 trials, 7 or more below
+        // 0.05 has a binomial probability of 1.4 % at the design rate, 3 or more margins over
+        // the threshold 0.8 %. Not vacuous: about half the p values lie below 0.5. Two design
+        // seeds resample whole piles; one leaves only the replicates (three piles per
+        // condition, fewer than `MIN_POOL`), and Gaussian scatter is drawn instead.
+        for design_seeds in [2, 1] {
+            let (low_p, over, below_half) = null_trials(design_seeds)?;
+            assert!(low_p < 7, "{design_seeds} seeds: {low_p} of 40 p values below 0.05");
+            assert!(over < 3, "{design_seeds} seeds: {over} of 40 margins above the threshold");
+            assert!(
+                (10..=30).contains(&below_half),
+                "{design_seeds} seeds: {below_half} below 0.5"
+            );
+        }
+        let (_, plan, surfaces) = noisy_with(1, 3)?;
+        let world = NullWorld::new(&plan, &surfaces.responses)
+            .ok_or_else(|| anyhow::anyhow!("no world"))?;
+        assert!(world.pools.iter().all(Vec::is_empty), "one design seed: no pool to resample");
+        assert!(world.pooled_sd[&Observable::Angle] > 0.0);
         Ok(())
     }
 
