@@ -1,9 +1,10 @@
-//! The simulation bootstrap behind the held-out route's threshold: what margin noise alone gives
-//! when the surrogates are themselves fitted to noisy piles.
+//! The simulation bootstrap behind both model-form tests: the χ² and the held-out margin that
+//! noise alone gives when the surrogates are themselves fitted to noisy piles.
 //!
 //! The parametric bootstrap of [`fit::null_margin_threshold`] takes every surrogate as exact and
 //! draws data around the null model's prediction with independent Gaussian noise. On the
-//! self-test's null cases it understated the margins that noise gives (VALIDATION D2): an effect
+//! self-test's null cases it understated the margins that noise gives (an effect was named in 6
+//! of 30 fresh null cases with it, in none with this bootstrap; VALIDATION D2): an effect
 //! model's surrogate is fitted to other piles than the null model's, so its own estimation error
 //! is a fixed pattern in each condition that a held-out fit can exploit, and one pile's scatter
 //! moves several observables together (height, apex and angle; mass and toe), which independent
