@@ -13,10 +13,10 @@
 //! - *Surrogate*: each surrogate's prediction variance (see [`super::surrogate`]), and at the
 //!   optimum its difference from the replicates' mean. The runs enter the fit as they are,
 //!   independent piles: the design points share their seeds, but a seed's deviation does not
-//!   carry from one design point to another (over the full self-test's 459 design piles the
-//!   correlation of two points' seed deviations averages −0.05 to 0.07 for every observable but
-//!   the mass, 0.24; VALIDATION D8; each report shows it), so the seeds are no common random
-//!   numbers to correct for.
+//!   carry from one design point to another (over the full self-test's 513 pairs of design
+//!   points the correlation of two points' seed deviations averages −0.01 to +0.05 for every
+//!   observable but the mass, +0.22; VALIDATION D8; each report shows it), so the seeds are no
+//!   common random numbers to correct for.
 //! - *Image method*: the mean difference between the silhouette angle and the geometric angle
 //!   over every simulated pile, reported beside the angle (photos and silhouettes are measured by
 //!   the same code, so it is not added to the observation's uncertainty).
@@ -84,29 +84,35 @@ fn seed_correlation(plan: &Plan, responses: &Responses) -> BTreeMap<Observable, 
     let mut sums: BTreeMap<Observable, (f64, usize)> = BTreeMap::new();
     for c in &plan.conditions {
         let mut seen = std::collections::BTreeSet::new();
-        for (runs, seeds) in c.runs.iter().zip(&c.run_seeds) {
+        for (model, seeds) in c.run_seeds.iter().enumerate() {
             let Some(seeds) = seeds else { continue };
-            // Each design point's jobs by design seed.
-            let mut points: Vec<(Vec<u64>, BTreeMap<usize, usize>)> = Vec::new();
-            for (x, j) in runs {
-                let Some(r) = seeds.design_seed(*j) else { continue };
-                let key: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
-                match points.iter_mut().find(|(k, _)| *k == key) {
-                    Some((_, by_seed)) => {
-                        by_seed.insert(r, *j);
-                    }
-                    None => points.push((key, BTreeMap::from([(r, *j)]))),
-                }
-            }
-            let count = points.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
+            // Each design point's jobs in design-seed order (runs of no design seed left out).
+            let points: Vec<BTreeMap<usize, usize>> = c
+                .points(model)
+                .into_iter()
+                .map(|jobs| {
+                    jobs.into_iter().filter_map(|j| Some((seeds.design_seed(j)?, j))).collect()
+                })
+                .collect();
+            let count = points.iter().map(BTreeMap::len).max().unwrap_or(0);
             if count < 3 {
                 continue;
             }
             let complete: Vec<Vec<usize>> = points
                 .into_iter()
-                .filter(|(_, s)| s.len() == count)
-                .map(|(_, s)| s.into_values().collect())
+                .filter(|s| s.len() == count)
+                .map(|s| s.into_values().collect())
                 .collect();
+            // The pairs of points not yet counted under an earlier model.
+            let mut pairs = Vec::new();
+            for a in 0..complete.len() {
+                for b in a + 1..complete.len() {
+                    let (lo, hi) = if complete[a] <= complete[b] { (a, b) } else { (b, a) };
+                    if seen.insert((complete[lo].clone(), complete[hi].clone())) {
+                        pairs.push((a, b));
+                    }
+                }
+            }
             for o in Observable::ALL {
                 let deviations: Vec<Option<Vec<f64>>> = complete
                     .iter()
@@ -120,25 +126,15 @@ fn seed_correlation(plan: &Plan, responses: &Responses) -> BTreeMap<Observable, 
                         (d.iter().any(|x| *x != 0.0)).then_some(d)
                     })
                     .collect();
-                for a in 0..complete.len() {
-                    for b in a + 1..complete.len() {
-                        let (Some(da), Some(db)) = (&deviations[a], &deviations[b]) else {
-                            continue;
-                        };
-                        let pair = (
-                            o,
-                            complete[a].clone().min(complete[b].clone()),
-                            complete[a].clone().max(complete[b].clone()),
-                        );
-                        if !seen.insert(pair) {
-                            continue;
-                        }
-                        let dot: f64 = da.iter().zip(db).map(|(x, y)| x * y).sum();
-                        let norm = |d: &[f64]| d.iter().map(|x| x * x).sum::<f64>().sqrt();
-                        let e = sums.entry(o).or_insert((0.0, 0));
-                        e.0 += dot / (norm(da) * norm(db));
-                        e.1 += 1;
-                    }
+                for &(a, b) in &pairs {
+                    let (Some(da), Some(db)) = (&deviations[a], &deviations[b]) else {
+                        continue;
+                    };
+                    let dot: f64 = da.iter().zip(db).map(|(x, y)| x * y).sum();
+                    let norm = |d: &[f64]| d.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    let e = sums.entry(o).or_insert((0.0, 0));
+                    e.0 += dot / (norm(da) * norm(db));
+                    e.1 += 1;
                 }
             }
         }
@@ -757,19 +753,16 @@ pub fn diagnose(
     let calibration =
         super::bootstrap::calibrate(setup, plan, surfaces, &targets, &assessments[0].fit, seed);
     let in_sample_p = calibration.as_ref().map_or(model_form_test.2, |c| c.in_sample_p);
-    let mut ranking = fit::rank(&assessments, in_sample_p, fit::DECISIVE);
     let noise_margin = match &calibration {
         Some(c) => c.held_out_threshold,
-        None if ranking.gap_held_out_only => {
+        None if fit::rank(&assessments, in_sample_p, fit::DECISIVE).gap_held_out_only => {
             let refs: Vec<&(dyn fit::Model + Sync)> =
                 models.iter().map(|m| m as &(dyn fit::Model + Sync)).collect();
             fit::null_margin_threshold(&refs, &assessments[0].fit.x, &targets, seed)
         }
         None => None,
     };
-    if let Some(q) = noise_margin {
-        ranking = fit::rank(&assessments, in_sample_p, q);
-    }
+    let mut ranking = fit::rank(&assessments, in_sample_p, noise_margin.unwrap_or(fit::DECISIVE));
     ranking.noise_margin = noise_margin;
 
     // Budget at the calibrated optimum.

@@ -95,35 +95,25 @@ impl NullWorld {
         let mut pools = Vec::new();
         let mut assigned = vec![false; responses.len()];
         for c in &plan.conditions {
-            let mut here: Vec<(Vec<u64>, usize, Vec<usize>)> = Vec::new();
-            for (mi, runs) in c.runs.iter().enumerate() {
-                for (x, j) in runs {
-                    if *j >= responses.len() || assigned[*j] {
-                        continue;
-                    }
-                    assigned[*j] = true;
-                    let key: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
-                    match here.iter_mut().find(|(k, m, _)| *m == mi && *k == key) {
-                        Some(g) => g.2.push(*j),
-                        None => here.push((key, mi, vec![*j])),
-                    }
+            // Each model's design points, then the replicates no model lists, each less the
+            // jobs an earlier group already holds.
+            let mut here: Vec<Vec<usize>> = Vec::new();
+            let points = (0..c.runs.len()).flat_map(|model| c.points(model));
+            for candidates in points.chain(std::iter::once(c.replicates.clone())) {
+                let jobs: Vec<usize> = candidates
+                    .into_iter()
+                    .filter(|&j| j < responses.len() && !assigned[j])
+                    .collect();
+                for &j in &jobs {
+                    assigned[j] = true;
                 }
-            }
-            let loose: Vec<usize> = c
-                .replicates
-                .iter()
-                .copied()
-                .filter(|&j| j < responses.len() && !assigned[j])
-                .collect();
-            for &j in &loose {
-                assigned[j] = true;
-            }
-            if !loose.is_empty() {
-                here.push((Vec::new(), usize::MAX, loose));
+                if !jobs.is_empty() {
+                    here.push(jobs);
+                }
             }
             let mut pool = Vec::new();
             let mut condition_groups = Vec::new();
-            for (_, _, jobs) in here {
+            for jobs in here {
                 let mut mean = BTreeMap::new();
                 let mut count = BTreeMap::new();
                 for &j in &jobs {

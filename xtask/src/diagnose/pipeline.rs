@@ -262,6 +262,24 @@ pub struct PlannedCondition {
     pub run_seeds: Vec<Option<RunSeeds>>,
 }
 
+impl PlannedCondition {
+    /// The jobs of each distinct coded point of model `model` (its seeds and replicates at that
+    /// point together), in the order the plan lists them.
+    pub fn points(&self, model: usize) -> Vec<Vec<usize>> {
+        let mut out: Vec<(&[f64], Vec<usize>)> = Vec::new();
+        for (x, j) in self.runs.get(model).into_iter().flatten() {
+            match out
+                .iter_mut()
+                .find(|(k, _)| k.iter().map(|v| v.to_bits()).eq(x.iter().map(|v| v.to_bits())))
+            {
+                Some((_, jobs)) => jobs.push(*j),
+                None => out.push((x, vec![*j])),
+            }
+        }
+        out.into_iter().map(|(_, jobs)| jobs).collect()
+    }
+}
+
 /// Which seed each run of a model used: its runs at the origin with the replicate seeds `seed`,
 /// `seed + 1`, …, and the design seed of every design run.
 ///
