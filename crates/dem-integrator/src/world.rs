@@ -892,7 +892,6 @@ impl<L: ContactLaw> World<L> {
     fn finish_step(&mut self) {
         let pose = &self.pose;
         let jsides = &self.contact_forces;
-        let active = &self.active;
         let sums = &self.sphere_sums;
         let inc = &self.incidence;
         let bodies = &self.bodies;
@@ -907,7 +906,6 @@ impl<L: ContactLaw> World<L> {
                 sums,
                 inc,
                 jsides,
-                active,
                 gravity,
                 damping,
                 half,
@@ -1536,11 +1534,100 @@ struct PairSlices<'a, H> {
     active: &'a mut [bool],
 }
 
+/// Declares `$name`, which runs the `#[inline(always)]` function `$body` compiled for the best
+/// instruction set this CPU has (AVX2 and its three-operand encoding where present, found at
+/// run time by `pulp`), so that the default portable build still gets it in the hot passes.
+///
+/// The results do not change by a bit: Rust never lets LLVM contract `a * b + c` into a fused
+/// multiply–add, and every instruction used instead rounds as the SSE2 one does;
+/// `results_change_only_with_the_engine_revision` pins this. (A closure passed to
+/// `pulp::Arch::dispatch` is not inlined into the feature-enabled copy once it is large, so
+/// each pass has its own `WithSimd` operation whose `with_simd` is `#[inline(always)]`.)
+macro_rules! best_instructions {
+    (
+        $(#[$attr:meta])*
+        fn $name:ident<$($life:lifetime),* $(; $gen:ident: $bound:path)?>(
+            $($arg:ident: $ty:ty),* $(,)?
+        ) -> $ret:ty = $body:ident;
+    ) => {
+        $(#[$attr])*
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        fn $name<$($life,)* $($gen: $bound)?>($($arg: $ty),*) -> $ret {
+            #[allow(non_camel_case_types)]
+            struct Operation<$($life,)* $($gen: $bound)?> {
+                $($arg: $ty),*
+            }
+            impl<$($life,)* $($gen: $bound)?> pulp::WithSimd for Operation<$($life,)* $($gen)?> {
+                type Output = $ret;
+                #[inline(always)]
+                fn with_simd<S: pulp::Simd>(self, _simd: S) -> $ret {
+                    let Self { $($arg),* } = self;
+                    $body($($arg),*)
+                }
+            }
+            pulp::Arch::new().dispatch(Operation { $($arg),* })
+        }
+    };
+}
+
+best_instructions! {
+    /// [`pair_chunk_body`] compiled for the best instruction set.
+    fn pair_chunk<'a, 'b, 'c, 'd; L: ContactLaw>(
+        inputs: &'a ForceInputs<'b, L>,
+        spheres: std::ops::Range<usize>,
+        pairs: PairSlices<'c, L::History>,
+        sums: &'d mut [(Vector3<f64>, Vector3<f64>)],
+    ) -> usize = pair_chunk_body;
+}
+
+best_instructions! {
+    /// [`wall_chunk_body`] compiled for the best instruction set.
+    fn wall_chunk<'a, 'b, 'c, 'd, 'e; L: ContactLaw>(
+        inputs: &'a ForceInputs<'b, L>,
+        spheres: std::ops::Range<usize>,
+        old: &'c [WallEntry<L::History>],
+        entries: &'d mut Vec<WallEntry<L::History>>,
+        sums: &'e mut [(Vector3<f64>, Vector3<f64>)],
+    ) -> (f64, usize) = wall_chunk_body;
+}
+
+best_instructions! {
+    /// [`finish_chunk_body`] compiled for the best instruction set.
+    fn finish_chunk<'a, 'b, 'c, 'd, 'e, 'f>(
+        bodies: &'a [BodyStatic],
+        dynamics: &'b mut [BodyDynamics],
+        pose: &'c [SpherePose],
+        sums: &'d [(Vector3<f64>, Vector3<f64>)],
+        inc: &'e Incidence,
+        jsides: &'f [JSide],
+        gravity: Vector3<f64>,
+        damping: f64,
+        half: f64,
+    ) -> () = finish_chunk_body;
+}
+
+best_instructions! {
+    /// [`advance_chunk_body`] compiled for the best instruction set.
+    fn advance_chunk<'a, 'b, 'c, 'd, 'e, 'f, 'g>(
+        bodies: &'a [BodyStatic],
+        dynamics: &'b mut [BodyDynamics],
+        spheres: &'c [SphereStatic],
+        pose: &'d mut [SpherePose],
+        motion: &'e mut [SphereMotion],
+        refs: &'f [Vector3<f64>],
+        first_body: usize,
+        dt: f64,
+        domain: &'g Domain,
+        sink: f64,
+    ) -> (Option<(usize, bool)>, f64) = advance_chunk_body;
+}
+
 /// Sphere–sphere forces of the pairs whose sphere *i* is in `spheres`, in key order: the i side
 /// summed into `sums` (one entry per sphere of the chunk), the j side stored per pair. Returns
 /// the number of touching pairs.
-#[inline(never)]
-fn pair_chunk<L: ContactLaw>(
+#[inline(always)]
+fn pair_chunk_body<L: ContactLaw>(
     inputs: &ForceInputs<'_, L>,
     spheres: std::ops::Range<usize>,
     pairs: PairSlices<'_, L::History>,
@@ -1594,8 +1681,8 @@ fn pair_chunk<L: ContactLaw>(
 /// Sphere–wall forces of the spheres in `spheres`, added to their `sums`; the contacts found are
 /// pushed to `entries`, their histories looked up in last step's `old` (both in sphere order).
 /// Returns the work done by moving walls (J) and the number of contacts.
-#[inline(never)]
-fn wall_chunk<L: ContactLaw>(
+#[inline(always)]
+fn wall_chunk_body<L: ContactLaw>(
     inputs: &ForceInputs<'_, L>,
     spheres: std::ops::Range<usize>,
     old: &[WallEntry<L::History>],
@@ -1662,15 +1749,14 @@ fn wall_chunk<L: ContactLaw>(
 
 /// The j sides, gravity, damping and the second half kick of one chunk of bodies.
 #[allow(clippy::too_many_arguments)]
-#[inline(never)]
-fn finish_chunk(
+#[inline(always)]
+fn finish_chunk_body(
     bodies: &[BodyStatic],
     dynamics: &mut [BodyDynamics],
     pose: &[SpherePose],
     sums: &[(Vector3<f64>, Vector3<f64>)],
     inc: &Incidence,
     jsides: &[JSide],
-    active: &[bool],
     gravity: Vector3<f64>,
     damping: f64,
     half: f64,
@@ -1682,12 +1768,13 @@ fn finish_chunk(
         for s in first..first + b.sphere_count as usize {
             let (mut fs, mut ts) = sums[s];
             for &ci in &inc.j_list[inc.j_start[s] as usize..inc.j_start[s + 1] as usize] {
-                // A pair that did not touch has a zero j side.
-                if active[ci as usize] {
-                    let f = &jsides[ci as usize];
-                    fs -= f.force;
-                    ts += f.torque;
-                }
+                // A pair that did not touch has a zero j side (`JSide::ZERO`, +0.0), and adding
+                // it changes no bit: these sums start at +0.0, so they are never −0.0, and
+                // x − 0.0 = x + 0.0 = x for every other x. Reading it costs less than the branch
+                // on `active` (a third of listed pairs touch, which the predictor cannot learn).
+                let f = &jsides[ci as usize];
+                fs -= f.force;
+                ts += f.torque;
             }
             force += fs;
             torque += ts;
@@ -1761,8 +1848,8 @@ fn min_bad(a: Option<(usize, bool)>, b: Option<(usize, bool)>) -> Option<(usize,
 /// first offending body (global index, whether not finite) and the largest squared sphere
 /// displacement since the last neighbour build.
 #[allow(clippy::too_many_arguments)]
-#[inline(never)]
-fn advance_chunk(
+#[inline(always)]
+fn advance_chunk_body(
     bodies: &[BodyStatic],
     dynamics: &mut [BodyDynamics],
     spheres: &[SphereStatic],
