@@ -6,7 +6,10 @@
 //! `threads`, `rebuilds`). With `--liggghts DIR` it also runs the LIGGGHTS deck from `DIR` with
 //! the same N and STEPS if `liggghts` is on the PATH, on one core, and prints both wall times,
 //! their ratio and the throughput ratio (sphere-steps per second: the codes insert different
-//! numbers of spheres; LIGGGHTS is never needed to build or test the project).
+//! numbers of spheres; LIGGGHTS is never needed to build or test the project). `--repeats K`
+//! runs the pair K times, alternately, and prints medians with every run under `runs`: the
+//! host's speed drifts by several per cent within minutes (VALIDATION E14), and a drift slows
+//! both codes of an alternating pair alike.
 //!
 //! `--study-scale` builds the study's full-scale system instead (8000 hollow straws of 180
 //! spheres and 152 films of 100) and reports its peak memory, dispersed, or with `--dense` as
@@ -47,6 +50,11 @@ pub struct Args {
     /// Also run the LIGGGHTS deck found in this directory (needs `liggghts` on the PATH).
     #[arg(long)]
     liggghts: Option<PathBuf>,
+    /// Run the deck this many times (with `--liggghts`, ours and LIGGGHTS alternately, so that
+    /// a host whose speed drifts slows both alike) and report medians, every run listed under
+    /// `runs`.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    repeats: u32,
     /// Instead of a deck, build the study's full-scale system (8000 hollow straws of 180
     /// spheres + 152 films of 100, HSCM), run `--steps` steps and report the peak memory.
     #[arg(long)]
@@ -218,36 +226,77 @@ pub fn run(args: Args) -> Result<()> {
         println!("{out}");
         return Ok(());
     }
-    let measure = Measure { n: args.n, clumps: args.clumps, steps: args.steps, seed: args.seed };
-    let m = dem_integrator::with_threads(args.threads, || decks::pour_law().dispatch(measure))???;
-    let sphere_steps = m.spheres as f64 * args.steps as f64 / m.wall_s;
+    let mut runs: Vec<(Measured, Option<LiggghtsRun>)> = Vec::new();
+    for _ in 0..args.repeats {
+        let measure =
+            Measure { n: args.n, clumps: args.clumps, steps: args.steps, seed: args.seed };
+        let m =
+            dem_integrator::with_threads(args.threads, || decks::pour_law().dispatch(measure))???;
+        let theirs = match &args.liggghts {
+            Some(dir) => run_liggghts(dir, &args)?,
+            None => None,
+        };
+        runs.push((m, theirs));
+    }
+    let steps = args.steps as f64;
+    let ours_rate = |m: &Measured| m.spheres as f64 * steps / m.wall_s;
+    // The run of median wall time stands for ours (its phases are printed).
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    order.sort_by(|&a, &b| runs[a].0.wall_s.total_cmp(&runs[b].0.wall_s));
+    let m = &runs[order[order.len() / 2]].0;
     let mut out = json!({
         "spheres": m.spheres,
         "bodies": m.bodies,
         "steps": args.steps,
         "threads": if args.threads == 0 { rayon::current_num_threads() } else { args.threads },
-        "wall_s": m.wall_s,
-        "sphere_steps_per_s": sphere_steps,
+        "wall_s": median(runs.iter().map(|(m, _)| m.wall_s)),
+        "sphere_steps_per_s": median(runs.iter().map(|(m, _)| ours_rate(m))),
         "contacts_final": m.contacts,
         "rebuilds": m.rebuilds,
         "phase_s": m.timings,
     });
-    if let Some(dir) = &args.liggghts {
-        if let Some(liggghts) = run_liggghts(dir, &args)? {
-            out["liggghts_wall_s"] = json!(liggghts.wall_s);
-            out["speedup_vs_liggghts"] = json!(liggghts.wall_s / m.wall_s);
+    if args.liggghts.is_some() {
+        let paired: Vec<(&Measured, &LiggghtsRun)> =
+            runs.iter().filter_map(|(m, l)| l.as_ref().map(|l| (m, l))).collect();
+        if paired.is_empty() {
+            out["liggghts_wall_s"] = json!(null);
+        } else {
+            out["liggghts_wall_s"] = json!(median(paired.iter().map(|(_, l)| l.wall_s)));
+            out["speedup_vs_liggghts"] =
+                json!(median(paired.iter().map(|(m, l)| l.wall_s / m.wall_s)));
             // The decks insert by random sequential addition, so the two codes place different
             // numbers of spheres in the same volume: throughput (sphere-steps per second) is
-            // the fair comparison.
-            if let Some(spheres) = liggghts.spheres {
-                let theirs = spheres as f64 * args.steps as f64 / liggghts.wall_s;
+            // the fair comparison, each run against the LIGGGHTS run beside it.
+            let throughput: Vec<(f64, f64, u64)> = paired
+                .iter()
+                .filter_map(|(m, l)| {
+                    let spheres = l.spheres?;
+                    let theirs = spheres as f64 * steps / l.wall_s;
+                    Some((theirs, ours_rate(m) / theirs, spheres))
+                })
+                .collect();
+            if let Some(&(_, _, spheres)) = throughput.first() {
                 out["liggghts_spheres"] = json!(spheres);
-                out["liggghts_sphere_steps_per_s"] = json!(theirs);
-                out["throughput_vs_liggghts"] = json!(sphere_steps / theirs);
+                out["liggghts_sphere_steps_per_s"] = json!(median(throughput.iter().map(|t| t.0)));
+                out["throughput_vs_liggghts"] = json!(median(throughput.iter().map(|t| t.1)));
             }
-        } else {
-            out["liggghts_wall_s"] = json!(null);
         }
+    }
+    if args.repeats > 1 {
+        out["runs"] = runs
+            .iter()
+            .map(|(m, l)| {
+                let mut run = json!({"wall_s": m.wall_s, "sphere_steps_per_s": ours_rate(m)});
+                if let Some(l) = l {
+                    run["liggghts_wall_s"] = json!(l.wall_s);
+                    if let Some(spheres) = l.spheres {
+                        run["throughput_vs_liggghts"] =
+                            json!(ours_rate(m) / (spheres as f64 * steps / l.wall_s));
+                    }
+                }
+                run
+            })
+            .collect();
     }
     if args.json {
         println!("{out}");
@@ -255,6 +304,17 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     }
     Ok(())
+}
+
+/// The median of the values (the mean of the middle two for an even count; NaN for none).
+fn median(values: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.collect();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
 }
 
 /// What a LIGGGHTS run took.
@@ -321,5 +381,12 @@ mod tests {
         assert_eq!(run.wall_s, 49.8);
         assert_eq!(run.spheres, Some(17600));
         assert!(parse_loop_line("no timing here").is_none());
+    }
+
+    #[test]
+    fn the_median_takes_the_middle_or_the_mean_of_the_middle_two() {
+        assert_eq!(median([3.0, 1.0, 2.0].into_iter()), 2.0);
+        assert_eq!(median([4.0, 1.0, 3.0, 2.0].into_iter()), 2.5);
+        assert!(median(std::iter::empty()).is_nan());
     }
 }
