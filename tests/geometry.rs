@@ -345,13 +345,14 @@ fn coordinate_files_in_the_wild() {
     let s = read_csv(text, "wild.csv").unwrap();
     assert_eq!(s.len(), 2);
     assert_eq!(s[1].centre.x, -1e-3);
+    // The peer's own template, as its clump deck reads it (`benches/liggghts/in.pour-clumps`).
     let peer = read_liggghts_multisphere(
-        &std::fs::read_to_string("/work/shared/bench/liggghts/straw7.multisphere")
-            .unwrap_or_else(|_| "-2.5 0 0 2.5\n0 0 0 2.5\n2.5 0 0 2.5\n".into()),
+        include_str!("../benches/liggghts/straw7.multisphere"),
         "straw7",
         1e-3,
     )
     .unwrap();
+    assert_eq!(peer.len(), 7);
     let ours = shapes::straw(5e-3, 10e-3, StrawModel::Row(peer.len())).unwrap();
     for (a, b) in peer.iter().zip(&ours) {
         // The template prints 6 decimals of millimetres.

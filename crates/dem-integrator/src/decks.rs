@@ -1,4 +1,4 @@
-//! The LIGGGHTS reference pour decks (`bench/liggghts/in.pour` and `in.pour-clumps`), rebuilt
+//! The LIGGGHTS reference pour decks (`benches/liggghts/in.pour` and `in.pour-clumps`), rebuilt
 //! exactly for benchmarking: the same box, materials, law, time step, skin and insertion volume.
 //!
 //! - Box `[−0.05, 0.05]² × [0, 0.40]` m with five Hertz walls (four sides and the floor; the top

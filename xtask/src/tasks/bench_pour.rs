@@ -1,6 +1,6 @@
 //! `cargo xtask bench-pour`: the engine on the LIGGGHTS reference pour decks.
 //!
-//! Builds exactly the case of `bench/liggghts/in.pour` (or `in.pour-clumps` with `--clumps`; see
+//! Builds exactly the case of `benches/liggghts/in.pour` (or `in.pour-clumps` with `--clumps`; see
 //! `dem_integrator::decks`), runs `--steps` steps on `--threads` threads and prints
 //! `{"spheres", "steps", "wall_s", "sphere_steps_per_s", "contacts_final"}` (also `bodies`,
 //! `threads`, `rebuilds`). With `--liggghts DIR` it also runs the LIGGGHTS deck from `DIR` with
