@@ -21,6 +21,52 @@ use nalgebra::{Point3, Vector3};
 use crate::factory::{Factory, FactoryConfig, InsertionRegion, ParticleType, SizeDistribution};
 use crate::{Domain, EngineError, ParticleTemplate, World, WorldConfig};
 
+/// The numbers of the LIGGGHTS pour decks, as `benches/liggghts/in.pour` and `in.pour-clumps`
+/// state them; a test reads both files and checks every one.
+struct PourNumbers {
+    /// `region reg block` (m): the box the walls bound.
+    box_min: [f64; 3],
+    box_max: [f64; 3],
+    /// `region ins block` (m): where the bodies are inserted.
+    insert_min: [f64; 3],
+    insert_max: [f64; 3],
+    /// `neighbor` (m).
+    skin: f64,
+    /// `timestep` (s).
+    time_step: f64,
+    /// `fix gravi` (m/s²).
+    gravity: f64,
+    youngs_modulus: f64,
+    poisson_ratio: f64,
+    restitution: f64,
+    friction: f64,
+    rolling_friction: f64,
+    /// `density constant` (kg/m³).
+    density: f64,
+    /// The sphere radius of both decks (m).
+    radius: f64,
+    /// `maxattempt` of `fix insert/pack`.
+    max_attempts: u32,
+}
+
+const POUR: PourNumbers = PourNumbers {
+    box_min: [-0.05, -0.05, 0.0],
+    box_max: [0.05, 0.05, 0.40],
+    insert_min: [-0.048, -0.048, 0.005],
+    insert_max: [0.048, 0.048, 0.395],
+    skin: 0.001,
+    time_step: 1e-5,
+    gravity: 9.81,
+    youngs_modulus: 5e6,
+    poisson_ratio: 0.45,
+    restitution: 0.3,
+    friction: 0.5,
+    rolling_friction: 0.2,
+    density: 1000.0,
+    radius: 0.0025,
+    max_attempts: 200,
+};
+
 /// The contact law of the decks: Hertz–Mindlin with EPSD rolling, no rolling viscosity (epsd2).
 pub fn pour_law() -> LawSpec {
     let mut spec = LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd);
@@ -32,11 +78,12 @@ pub fn pour_law() -> LawSpec {
 pub fn straw7() -> Result<Clump, EngineError> {
     let spheres = (0..7)
         .map(|k| Sphere {
-            centre: Vector3::new((k as f64 - 3.0) * 0.0025 / 3.0, 0.0, 0.0),
-            radius: 0.0025,
+            centre: Vector3::new((k as f64 - 3.0) * POUR.radius / 3.0, 0.0, 0.0),
+            radius: POUR.radius,
         })
         .collect();
-    Clump::new(spheres, 1000.0).map_err(|e| EngineError::invalid("straw7 template", e.to_string()))
+    Clump::new(spheres, POUR.density)
+        .map_err(|e| EngineError::invalid("straw7 template", e.to_string()))
 }
 
 /// Builds the deck with up to `n` bodies (spheres, or straws if `clumps`), inserted with `seed`.
@@ -50,25 +97,26 @@ pub fn pour_deck<L: ContactLaw>(
     seed: u64,
 ) -> Result<World<L>, EngineError> {
     let material = Material {
-        density: 1000.0,
-        youngs_modulus: 5e6,
-        poisson_ratio: 0.45,
+        density: POUR.density,
+        youngs_modulus: POUR.youngs_modulus,
+        poisson_ratio: POUR.poisson_ratio,
         yield_strength: None,
     };
     let pair = PairCoefficients {
-        restitution: 0.3,
-        friction: 0.5,
-        rolling_friction: 0.2,
+        restitution: POUR.restitution,
+        friction: POUR.friction,
+        rolling_friction: POUR.rolling_friction,
         cohesion_energy_density: 0.0,
     };
     let template = if clumps {
         ParticleTemplate::from_clump("straw7", &straw7()?, 0)?
     } else {
-        ParticleTemplate::sphere("sphere", 0.0025, 1000.0, 0)?
+        ParticleTemplate::sphere("sphere", POUR.radius, POUR.density, 0)?
     };
     let config = WorldConfig {
-        time_step: Some(1e-5),
-        skin: 0.001,
+        time_step: Some(POUR.time_step),
+        skin: POUR.skin,
+        gravity: Vector3::new(0.0, 0.0, -POUR.gravity),
         domain: Domain {
             min: Vector3::new(-0.06, -0.06, -0.01),
             max: Vector3::new(0.06, 0.06, 0.45),
@@ -83,12 +131,14 @@ pub fn pour_deck<L: ContactLaw>(
         &[0],
         config,
     )?;
+    let ([x0, y0, z0], [x1, y1, _]) = (POUR.box_min, POUR.box_max);
+    // Four sides and the floor; the top is open.
     let planes = [
-        (Point3::new(-0.05, 0.0, 0.0), Vector3::x()),
-        (Point3::new(0.05, 0.0, 0.0), -Vector3::x()),
-        (Point3::new(0.0, -0.05, 0.0), Vector3::y()),
-        (Point3::new(0.0, 0.05, 0.0), -Vector3::y()),
-        (Point3::new(0.0, 0.0, 0.0), Vector3::z()),
+        (Point3::new(x0, 0.0, 0.0), Vector3::x()),
+        (Point3::new(x1, 0.0, 0.0), -Vector3::x()),
+        (Point3::new(0.0, y0, 0.0), Vector3::y()),
+        (Point3::new(0.0, y1, 0.0), -Vector3::y()),
+        (Point3::new(0.0, 0.0, z0), Vector3::z()),
     ];
     for (k, (point, normal)) in planes.into_iter().enumerate() {
         let plane = Plane::new(point, normal)
@@ -97,8 +147,8 @@ pub fn pour_deck<L: ContactLaw>(
     }
     let mut factory = Factory::new(FactoryConfig {
         region: InsertionRegion::Box {
-            min: Vector3::new(-0.048, -0.048, 0.005),
-            max: Vector3::new(0.048, 0.048, 0.395),
+            min: Vector3::from(POUR.insert_min),
+            max: Vector3::from(POUR.insert_max),
         },
         types: vec![ParticleType { template: 0, ratio: 1.0, size: SizeDistribution::Fixed }],
         count: n,
@@ -107,7 +157,7 @@ pub fn pour_deck<L: ContactLaw>(
         interval: 1.0,
         velocity: Vector3::zeros(),
         random_orientation: true,
-        max_attempts: 200,
+        max_attempts: POUR.max_attempts,
         seed,
     })?;
     // Like LIGGGHTS (`maxattempt 200`), this places fewer than `n` when the region is too full:
@@ -368,6 +418,68 @@ mod tests {
                 assert_eq!(body.scale(), original.scale());
             }
             Ok(())
+        }
+    }
+
+    /// The numbers after `key` on the first line of `deck` that contains it.
+    fn after(deck: &str, key: &str) -> Vec<f64> {
+        let line = deck.lines().find(|l| l.contains(key)).unwrap_or_else(|| panic!("no {key}"));
+        let rest = &line[line.find(key).expect("found") + key.len()..];
+        rest.split_whitespace().map_while(|w| w.parse().ok()).collect()
+    }
+
+    #[test]
+    fn the_decks_are_built_with_the_numbers_of_the_liggghts_input_files() {
+        let spheres = include_str!("../../../benches/liggghts/in.pour");
+        let clumps = include_str!("../../../benches/liggghts/in.pour-clumps");
+        for deck in [spheres, clumps] {
+            let reg = after(deck, "region          reg block");
+            assert_eq!(reg, [-0.05, 0.05, -0.05, 0.05, 0.0, 0.40]);
+            let [x0, y0, z0] = POUR.box_min;
+            let [x1, y1, z1] = POUR.box_max;
+            assert_eq!(reg, [x0, x1, y0, y1, z0, z1]);
+            let [a, b, c] = POUR.insert_min;
+            let [d, e, f] = POUR.insert_max;
+            assert_eq!(after(deck, "region ins block"), [a, d, b, e, c, f]);
+            assert_eq!(after(deck, "neighbor"), [POUR.skin]);
+            assert_eq!(after(deck, "timestep"), [POUR.time_step]);
+            assert_eq!(after(deck, "all gravity"), [POUR.gravity]);
+            assert_eq!(after(deck, "gravity 9.81 vector"), [0.0, 0.0, -1.0]);
+            assert_eq!(after(deck, "youngsModulus peratomtype"), [POUR.youngs_modulus]);
+            assert_eq!(after(deck, "poissonsRatio peratomtype"), [POUR.poisson_ratio]);
+            assert_eq!(
+                after(deck, "coefficientRestitution peratomtypepair"),
+                [1.0, POUR.restitution]
+            );
+            assert_eq!(after(deck, "coefficientFriction peratomtypepair"), [1.0, POUR.friction]);
+            assert_eq!(
+                after(deck, "coefficientRollingFriction peratomtypepair"),
+                [1.0, POUR.rolling_friction]
+            );
+            assert_eq!(after(deck, "density constant"), [POUR.density]);
+            assert_eq!(after(deck, "maxattempt"), [f64::from(POUR.max_attempts)]);
+            assert!(deck.contains("rolling_friction epsd2"), "the decks' rolling model");
+            for wall in
+                ["xplane -0.05", "xplane  0.05", "yplane -0.05", "yplane  0.05", "zplane  0.00"]
+            {
+                assert!(deck.contains(wall), "{wall}");
+            }
+        }
+        assert_eq!(after(spheres, "radius constant"), [POUR.radius]);
+        // The clump template: the file's millimetres, scaled by the deck's `scale 0.001`.
+        assert_eq!(after(clumps, "scale"), [0.001]);
+        let file = include_str!("../../../benches/liggghts/straw7.multisphere");
+        let straw = straw7().unwrap();
+        let rows: Vec<Vec<f64>> = file
+            .lines()
+            .map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), straw.spheres.len());
+        for (row, sphere) in rows.iter().zip(&straw.spheres) {
+            // The file prints six decimals of millimetres.
+            let centre = Vector3::new(row[0], row[1], row[2]) * 1e-3;
+            assert!((centre - sphere.centre).norm() < 1e-9, "{row:?}");
+            assert!((row[3] * 1e-3 - sphere.radius).abs() < 1e-15, "{row:?}");
         }
     }
 
