@@ -22,6 +22,7 @@ use anyhow::{Context, Result, bail};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::Serialize;
+use statrs::statistics::{Data, OrderStatistics};
 
 use super::analysis::{Surfaces, diagnose};
 use super::config::{CandidateSpec, SelftestSpec};
@@ -293,16 +294,12 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
     let correct = effect_cases.iter().filter(|r| r.named_effect == r.true_effect).count();
     let accuracy =
         if effect_cases.is_empty() { f64::NAN } else { correct as f64 / effect_cases.len() as f64 };
-    let mut shrinks: Vec<f64> = effect_cases
+    let shrinks: Vec<f64> = effect_cases
         .iter()
         .filter_map(|r| Some(1.0 - r.held_out_gap_after? / r.held_out_gap_before?))
         .filter(|s| s.is_finite())
         .collect();
-    shrinks.sort_by(f64::total_cmp);
-    let median = (!shrinks.is_empty()).then(|| {
-        let n = shrinks.len();
-        if n % 2 == 1 { shrinks[n / 2] } else { 0.5 * (shrinks[n / 2 - 1] + shrinks[n / 2]) }
-    });
+    let median = (!shrinks.is_empty()).then(|| Data::new(shrinks).median());
     let nulls: Vec<&CaseResult> = results.iter().filter(|r| r.true_effect.is_none()).collect();
     let summary = SelftestSummary {
         accuracy,

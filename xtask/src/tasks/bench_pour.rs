@@ -25,6 +25,7 @@ use dem_contact::{ContactLaw, LawVisitor};
 use dem_integrator::decks;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
+use statrs::statistics::{Data, OrderStatistics};
 
 /// Command-line arguments.
 #[derive(clap::Args)]
@@ -240,6 +241,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let steps = args.steps as f64;
     let ours_rate = |m: &Measured| m.spheres as f64 * steps / m.wall_s;
+    let their_rate = |l: &LiggghtsRun| l.spheres.map(|n| n as f64 * steps / l.wall_s);
     // The run of median wall time stands for ours (its phases are printed).
     let mut order: Vec<usize> = (0..runs.len()).collect();
     order.sort_by(|&a, &b| runs[a].0.wall_s.total_cmp(&runs[b].0.wall_s));
@@ -270,9 +272,8 @@ pub fn run(args: Args) -> Result<()> {
             let throughput: Vec<(f64, f64, u64)> = paired
                 .iter()
                 .filter_map(|(m, l)| {
-                    let spheres = l.spheres?;
-                    let theirs = spheres as f64 * steps / l.wall_s;
-                    Some((theirs, ours_rate(m) / theirs, spheres))
+                    let theirs = their_rate(l)?;
+                    Some((theirs, ours_rate(m) / theirs, l.spheres?))
                 })
                 .collect();
             if let Some(&(_, _, spheres)) = throughput.first() {
@@ -289,9 +290,8 @@ pub fn run(args: Args) -> Result<()> {
                 let mut run = json!({"wall_s": m.wall_s, "sphere_steps_per_s": ours_rate(m)});
                 if let Some(l) = l {
                     run["liggghts_wall_s"] = json!(l.wall_s);
-                    if let Some(spheres) = l.spheres {
-                        run["throughput_vs_liggghts"] =
-                            json!(ours_rate(m) / (spheres as f64 * steps / l.wall_s));
+                    if let Some(theirs) = their_rate(l) {
+                        run["throughput_vs_liggghts"] = json!(ours_rate(m) / theirs);
                     }
                 }
                 run
@@ -306,15 +306,10 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The median of the values (the mean of the middle two for an even count; NaN for none).
+/// The median of the values (statrs: the mean of the middle two for an even count; NaN for
+/// none).
 fn median(values: impl Iterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = values.collect();
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
+    Data::new(values.collect::<Vec<f64>>()).median()
 }
 
 /// What a LIGGGHTS run took.
