@@ -4,14 +4,17 @@
 
 use std::f64::consts::{PI, TAU};
 
+#[cfg(target_arch = "x86_64")]
+use dem_contact::Avx;
 use dem_contact::impact::{
     ImpactSetup, Partner, PartnerSetup, Sphere, TwoBodySystem, simulate_impact,
 };
 use dem_contact::material::effective_youngs_modulus;
 use dem_contact::{
     BodyPair, CohesionSpec, Composite, ConstantDirectionalTorque, ContactLaw, CoulombSpring, Epsd,
-    HertzMindlin, Hooke, Hscm, Kinematics, LawSpec, LawVisitor, LinearCohesion, Material,
-    NoCohesion, NoRolling, NormalModel, PairCoefficients, ParamError, RollingModel, RollingSpec,
+    HertzMindlin, Hooke, Hscm, Kinematics, KinematicsLanes, LANES, LaneArch, LawSpec, LawVisitor,
+    LinearCohesion, Material, NoCohesion, NoRolling, NormalModel, PairCoefficients, ParamError,
+    Portable, RollingModel, RollingSpec,
 };
 use nalgebra::Vector3;
 use proptest::prelude::*;
@@ -662,6 +665,96 @@ fn property_suite_runs_on_every_registered_combination() {
         let label = format!("{spec:?}");
         let outcome = spec.clone().dispatch(Properties { spec }).unwrap();
         assert!(outcome.is_ok(), "{label}: {outcome:?}");
+    }
+}
+
+/// The lane form of every law gives the scalar form's results bit for bit, in arch `A`.
+struct LanesMatchScalar<A: LaneArch>(A);
+
+impl<A: LaneArch> LawVisitor for LanesMatchScalar<A> {
+    type Output = Result<(), String>;
+
+    fn visit<L: ContactLaw + 'static>(self, law: L) -> Result<(), String> {
+        let arch = self.0;
+        let config = Config { cases: 100, failure_persistence: None, ..Config::default() };
+        let mut runner = TestRunner::new_with_rng(
+            config.clone(),
+            TestRng::deterministic_rng(config.rng_algorithm),
+        );
+        let groups = prop::collection::vec(case_strategy(), LANES);
+        runner
+            .run(&groups, |cases| {
+                let pairs: Vec<L::Pair> = cases
+                    .iter()
+                    .map(|c| law.pair(&c.a, &c.b, &c.coefficients))
+                    .collect::<Result<_, _>>()
+                    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                // One time step for the group, as in the engine: the shortest lane's.
+                let dt = (0..LANES)
+                    .map(|k| law.critical_time_step(&pairs[k], &cases[k].bodies) / 50.0)
+                    .fold(f64::INFINITY, f64::min);
+                let mut scalar_histories = [L::History::default(); LANES];
+                let mut lane_histories = [L::History::default(); LANES];
+                let steps = cases.iter().map(|c| c.path.len()).max().unwrap_or(0);
+                for s in 0..steps {
+                    let contacts: [Kinematics; LANES] = std::array::from_fn(|k| {
+                        let case = &cases[k];
+                        let step = &case.path[s % case.path.len()];
+                        let mut kinematics = kinematics_of(&law, &pairs[k], case, step);
+                        kinematics.dt = dt;
+                        // The engine passes touching contacts only: within the range, where
+                        // apart ones are mirrored into contact.
+                        let range = law.interaction_range(&pairs[k], &case.bodies);
+                        if kinematics.overlap <= -range {
+                            kinematics.overlap = -kinematics.overlap;
+                        }
+                        kinematics
+                    });
+                    let lanes = law.force_lanes(
+                        std::array::from_fn(|k| &pairs[k]),
+                        &KinematicsLanes::gather(arch, &contacts),
+                        &mut lane_histories,
+                    );
+                    for (k, lane) in lanes.to_array().iter().enumerate() {
+                        let scalar = law.force(&pairs[k], &contacts[k], &mut scalar_histories[k]);
+                        // Debug prints the shortest text that reads back to the same bits
+                        // (−0.0 and 0.0 differ), so equal texts are equal bits.
+                        prop_assert_eq!(
+                            format!("{lane:?}"),
+                            format!("{scalar:?}"),
+                            "lane {} step {}",
+                            k,
+                            s
+                        );
+                        prop_assert_eq!(
+                            format!("{:?}", lane_histories[k]),
+                            format!("{:?}", scalar_histories[k]),
+                            "history, lane {} step {}",
+                            k,
+                            s
+                        );
+                    }
+                }
+                Ok(())
+            })
+            .map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn lanes_equal_the_scalar_law_bit_for_bit_on_every_registered_combination() {
+    for spec in LawSpec::all_combinations() {
+        let label = format!("{spec:?}");
+        let outcome = spec.clone().dispatch(LanesMatchScalar(Portable)).unwrap();
+        assert!(outcome.is_ok(), "portable, {label}: {outcome:?}");
+        #[cfg(target_arch = "x86_64")]
+        match Avx::try_new() {
+            Some(avx) => {
+                let outcome = spec.clone().dispatch(LanesMatchScalar(avx)).unwrap();
+                assert!(outcome.is_ok(), "AVX, {label}: {outcome:?}");
+            }
+            None => eprintln!("this CPU has no AVX2: the AVX lanes are not checked"),
+        }
     }
 }
 

@@ -14,6 +14,7 @@
 use nalgebra::Vector3;
 
 use crate::kinematics::lever_arms;
+use crate::lanes::{ContactForces, KinematicsLanes, LANES, LaneArch, Vector3s, unzip3};
 use crate::{
     BodyPair, CohesionModel, ContactForce, ContactLaw, Kinematics, Material, NormalModel,
     PairCoefficients, ParamError, RollingModel, TangentialModel,
@@ -146,6 +147,63 @@ where
         ContactForce {
             force: normal_direction * (attraction - response.force) + tangential,
             torque_i: arm_torque * lever_i + rolling.torque_i,
+            torque_j: torque_j + rolling.torque_j,
+        }
+    }
+
+    /// Each sub-model in lanes. A group with a lane apart (within a cohesion range, a rare
+    /// case) goes lane by lane through [`ContactLaw::force`] instead: the sub-models are
+    /// defined for touching contacts only.
+    #[inline(always)]
+    fn force_lanes<A: LaneArch>(
+        &self,
+        pairs: [&Self::Pair; LANES],
+        kinematics: &KinematicsLanes<A>,
+        histories: &mut [Self::History; LANES],
+    ) -> ContactForces<A> {
+        let overlap = kinematics.overlap;
+        if overlap.le(overlap.splat_like(0.0)).any() {
+            let contacts = kinematics.to_array();
+            let forces =
+                std::array::from_fn(|k| self.force(pairs[k], &contacts[k], &mut histories[k]));
+            return ContactForces::gather(kinematics.arch(), &forces);
+        }
+        let bodies = &kinematics.bodies;
+        let normal_direction = kinematics.normal;
+        let (mut normal_histories, mut tangential_histories, mut rolling_histories) =
+            unzip3(histories);
+        let response = self.normal.respond_lanes(
+            pairs.map(|p| &p.normal),
+            overlap,
+            kinematics.approach_speed(),
+            bodies,
+            &mut normal_histories,
+        );
+        let tangential = self.tangential.force_lanes(
+            pairs.map(|p| &p.tangential),
+            &response,
+            kinematics,
+            &mut tangential_histories,
+        );
+        let attraction =
+            self.cohesion.attraction_lanes(pairs.map(|p| &p.cohesion), overlap, bodies);
+        let rolling = self.rolling.torque_lanes(
+            pairs.map(|p| &p.rolling),
+            &response,
+            kinematics,
+            &mut rolling_histories,
+        );
+        for (k, history) in histories.iter_mut().enumerate() {
+            *history = (normal_histories[k], tangential_histories[k], rolling_histories[k]);
+        }
+        let (lever_i, lever_j) = bodies.lever_arms(overlap);
+        let arm_torque = normal_direction.cross(&tangential);
+        let torque_j = lever_j
+            .is_finite()
+            .select3(arm_torque.scale(lever_j), Vector3s::zeros(kinematics.arch()));
+        ContactForces {
+            force: normal_direction.scale(attraction - response.force) + tangential,
+            torque_i: arm_torque.scale(lever_i) + rolling.torque_i,
             torque_j: torque_j + rolling.torque_j,
         }
     }

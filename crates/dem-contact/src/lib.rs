@@ -31,6 +31,7 @@
 pub mod composite;
 pub mod impact;
 pub mod kinematics;
+pub mod lanes;
 pub mod laws;
 pub mod material;
 pub mod registry;
@@ -38,6 +39,12 @@ pub mod submodels;
 
 pub use composite::{Composite, CompositePair};
 pub use kinematics::{BodyMotion, BodyPair, ContactForce, Kinematics, lever_arms};
+#[cfg(target_arch = "x86_64")]
+pub use lanes::Avx;
+pub use lanes::{
+    BodyPairs, ContactForces, KinematicsLanes, LANES, LaneArch, Lanes, Mask, NormalResponses,
+    Portable, RollingTorques, Vector3s,
+};
 pub use laws::cohesion::{LinearCohesion, NoCohesion};
 pub use laws::hertz_mindlin::HertzMindlin;
 pub use laws::hooke::Hooke;
@@ -96,6 +103,26 @@ pub trait ContactLaw: Send + Sync {
         kinematics: &Kinematics,
         history: &mut Self::History,
     ) -> ContactForce;
+
+    /// [`ContactLaw::force`] for [`LANES`] contacts at once, each lane with its own pair
+    /// constants and history; every lane must be touching (overlap > 0, or within
+    /// [`ContactLaw::interaction_range`]).
+    ///
+    /// The results must equal `force`'s on each lane, bit for bit (the verification suite checks
+    /// it). The default calls `force` lane by lane, so a law need not write this; one whose
+    /// arithmetic is worth running in vector lanes overrides it ([`lanes`] explains how to keep
+    /// the bits).
+    #[inline(always)]
+    fn force_lanes<A: LaneArch>(
+        &self,
+        pairs: [&Self::Pair; LANES],
+        kinematics: &KinematicsLanes<A>,
+        histories: &mut [Self::History; LANES],
+    ) -> ContactForces<A> {
+        let contacts = kinematics.to_array();
+        let forces = std::array::from_fn(|k| self.force(pairs[k], &contacts[k], &mut histories[k]));
+        ContactForces::gather(kinematics.arch(), &forces)
+    }
 
     /// The contact was stored as (i, j) and is now seen as (j, i): turn the vector parts of the
     /// history round. Applying it twice must be the identity.

@@ -14,6 +14,9 @@ use std::fmt::Debug;
 
 use nalgebra::Vector3;
 
+use crate::lanes::{
+    BodyPairs, KinematicsLanes, LANES, LaneArch, Lanes, NormalResponses, RollingTorques, Vector3s,
+};
 use crate::{BodyPair, Kinematics, Material, PairCoefficients, ParamError};
 
 /// Bounds every per-contact history type satisfies.
@@ -83,6 +86,25 @@ pub trait NormalModel: Copy + Send + Sync + Debug + 'static {
         history: &mut Self::History,
     ) -> NormalResponse;
 
+    /// [`NormalModel::respond`] for [`LANES`] contacts, bit for bit the same on each lane
+    /// (see [`crate::lanes`]); the default calls it lane by lane.
+    #[inline(always)]
+    fn respond_lanes<A: LaneArch>(
+        &self,
+        pairs: [&Self::Pair; LANES],
+        overlap: Lanes<A>,
+        approach_speed: Lanes<A>,
+        bodies: &BodyPairs<A>,
+        histories: &mut [Self::History; LANES],
+    ) -> NormalResponses<A> {
+        let (overlaps, speeds) = (overlap.to_array(), approach_speed.to_array());
+        let pairs_of_bodies = bodies.to_array();
+        let responses = std::array::from_fn(|k| {
+            self.respond(pairs[k], overlaps[k], speeds[k], &pairs_of_bodies[k], &mut histories[k])
+        });
+        NormalResponses::gather(overlap.arch(), &responses)
+    }
+
     /// Turns the history round for the pair seen as (j, i); twice is the identity.
     fn swap_history(_history: &mut Self::History) {}
 }
@@ -111,6 +133,22 @@ pub trait TangentialModel: Copy + Send + Sync + Debug + 'static {
         history: &mut Self::History,
     ) -> Vector3<f64>;
 
+    /// [`TangentialModel::force`] for [`LANES`] contacts, bit for bit the same on each lane
+    /// (see [`crate::lanes`]); the default calls it lane by lane.
+    #[inline(always)]
+    fn force_lanes<A: LaneArch>(
+        &self,
+        pairs: [&Self::Pair; LANES],
+        normal: &NormalResponses<A>,
+        kinematics: &KinematicsLanes<A>,
+        histories: &mut [Self::History; LANES],
+    ) -> Vector3s<A> {
+        let (responses, contacts) = (normal.to_array(), kinematics.to_array());
+        Vector3s::from_fn(kinematics.arch(), |k| {
+            self.force(pairs[k], &responses[k], &contacts[k], &mut histories[k])
+        })
+    }
+
     /// Turns the history round for the pair seen as (j, i); twice is the identity.
     fn swap_history(_history: &mut Self::History) {}
 }
@@ -135,6 +173,21 @@ pub trait CohesionModel: Copy + Send + Sync + Debug + 'static {
 
     /// The attraction (N, ≥ 0) pulling body *i* towards *j* at `overlap` (negative: apart).
     fn attraction(&self, pair: &Self::Pair, overlap: f64, bodies: &BodyPair) -> f64;
+
+    /// [`CohesionModel::attraction`] for [`LANES`] contacts, bit for bit the same on each lane
+    /// (see [`crate::lanes`]); the default calls it lane by lane.
+    #[inline(always)]
+    fn attraction_lanes<A: LaneArch>(
+        &self,
+        pairs: [&Self::Pair; LANES],
+        overlap: Lanes<A>,
+        bodies: &BodyPairs<A>,
+    ) -> Lanes<A> {
+        let (overlaps, pairs_of_bodies) = (overlap.to_array(), bodies.to_array());
+        Lanes::from_fn(overlap.arch(), |k| {
+            self.attraction(pairs[k], overlaps[k], &pairs_of_bodies[k])
+        })
+    }
 }
 
 /// Torques on the two bodies from a rolling model.
@@ -169,6 +222,23 @@ pub trait RollingModel: Copy + Send + Sync + Debug + 'static {
         kinematics: &Kinematics,
         history: &mut Self::History,
     ) -> RollingTorque;
+
+    /// [`RollingModel::torque`] for [`LANES`] contacts, bit for bit the same on each lane
+    /// (see [`crate::lanes`]); the default calls it lane by lane.
+    #[inline(always)]
+    fn torque_lanes<A: LaneArch>(
+        &self,
+        pairs: [&Self::Pair; LANES],
+        normal: &NormalResponses<A>,
+        kinematics: &KinematicsLanes<A>,
+        histories: &mut [Self::History; LANES],
+    ) -> RollingTorques<A> {
+        let (responses, contacts) = (normal.to_array(), kinematics.to_array());
+        let torques = std::array::from_fn(|k| {
+            self.torque(pairs[k], &responses[k], &contacts[k], &mut histories[k])
+        });
+        RollingTorques::gather(kinematics.arch(), &torques)
+    }
 
     /// Turns the history round for the pair seen as (j, i); twice is the identity.
     fn swap_history(_history: &mut Self::History) {}

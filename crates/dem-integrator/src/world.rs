@@ -1,6 +1,9 @@
 //! The world: bodies, spheres, walls, contacts and the time step (see the crate docs for the step).
 
-use dem_contact::{BodyPair, ContactForce, ContactLaw, Kinematics, Material, PairCoefficients};
+use dem_contact::{
+    BodyPair, BodyPairs, ContactForce, ContactLaw, Kinematics, KinematicsLanes, LANES, LaneArch,
+    Lanes, Material, PairCoefficients, Vector3s,
+};
 use dem_geometry::{Aabb, Wall, WallContact};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
@@ -1432,49 +1435,82 @@ fn check_config(c: &WorldConfig) -> Result<(), EngineError> {
     Ok(())
 }
 
-/// The force of one sphere pair, or `None` when they are apart (beyond the law's range).
+/// Whether two spheres whose centres are `distance2` apart (squared) are within the law's range
+/// of each other, so that their pair has a force this step.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn pair_force<L: ContactLaw>(
+fn within_range<L: ContactLaw>(
     law: &L,
     pair: &L::Pair,
-    pa: &SpherePose,
-    ma: &SphereMotion,
-    pb: &SpherePose,
-    mb: &SphereMotion,
-    dt: f64,
-    history: &mut L::History,
-) -> Option<ContactForce> {
-    let delta = pb.position - pa.position;
-    let distance2 = delta.norm_squared();
+    (pa, ma): (&SpherePose, &SphereMotion),
+    (pb, mb): (&SpherePose, &SphereMotion),
+    distance2: f64,
+) -> bool {
     let reach = pa.radius + pb.radius;
     let bodies =
         BodyPair { radius_i: pa.radius, radius_j: pb.radius, mass_i: ma.mass, mass_j: mb.mass };
-    let range = law.interaction_range(pair, &bodies);
-    let limit = reach + range;
-    if distance2 >= limit * limit {
-        return None;
-    }
-    let distance = distance2.sqrt();
-    let normal = if distance > 0.0 { delta * (1.0 / distance) } else { Vector3::z() };
+    let limit = reach + law.interaction_range(pair, &bodies);
+    distance2 < limit * limit
+}
+
+/// Up to [`LANES`] touching pairs of a chunk, waiting to be evaluated together.
+#[derive(Clone, Copy, Default)]
+struct LaneGroup {
+    len: usize,
+    /// Each pair's sphere *i*, sphere *j* and slot in the per-pair arrays.
+    i: [usize; LANES],
+    j: [usize; LANES],
+    slot: [usize; LANES],
+}
+
+/// The kinematics of a full group of sphere pairs, in the lanes of `arch`.
+///
+/// Each lane is computed as a single pair was before lanes (engine revision 3): the normal
+/// from the centres, the overlap, and the contact points at dem-contact's lever arms
+/// `Rᵢ − δ R*/Rᵢ` (the laws' torque arms, so that contact work and torque agree), with one
+/// division: R*/Rᵢ = Rⱼ/(Rᵢ + Rⱼ).
+#[inline(always)]
+fn group_kinematics<A: LaneArch>(
+    arch: A,
+    group: &LaneGroup,
+    pose: &[SpherePose],
+    motion: &[SphereMotion],
+    dt: f64,
+) -> KinematicsLanes<A> {
+    let pa: [&SpherePose; LANES] = std::array::from_fn(|k| &pose[group.i[k]]);
+    let pb: [&SpherePose; LANES] = std::array::from_fn(|k| &pose[group.j[k]]);
+    let ma: [&SphereMotion; LANES] = std::array::from_fn(|k| &motion[group.i[k]]);
+    let mb: [&SphereMotion; LANES] = std::array::from_fn(|k| &motion[group.j[k]]);
+    let radius_a = Lanes::from_fn(arch, |k| pa[k].radius);
+    let radius_b = Lanes::from_fn(arch, |k| pb[k].radius);
+    let delta =
+        Vector3s::from_fn(arch, |k| pb[k].position) - Vector3s::from_fn(arch, |k| pa[k].position);
+    let distance = delta.norm_squared().sqrt();
+    let normal = distance
+        .gt(Lanes::splat(arch, 0.0))
+        .select3(delta.scale(1.0 / distance), Vector3s::splat(arch, Vector3::z()));
+    let reach = radius_a + radius_b;
     let overlap = reach - distance;
-    // dem-contact's lever arms `Rᵢ − δ R*/Rᵢ` (the laws' torque arms, so that contact work and
-    // torque agree) with one division: R*/Rᵢ = Rⱼ/(Rᵢ + Rⱼ).
     let inverse_sum = 1.0 / reach;
-    let arm_a = normal * (pa.radius - overlap * pb.radius * inverse_sum);
-    let arm_b = -normal * (pb.radius - overlap * pa.radius * inverse_sum);
-    let relative_velocity = (ma.velocity + ma.angular_velocity.cross(&arm_a))
-        - (mb.velocity + mb.angular_velocity.cross(&arm_b));
-    let kinematics = Kinematics {
+    let arm_a = normal.scale(radius_a - overlap * radius_b * inverse_sum);
+    let arm_b = (-normal).scale(radius_b - overlap * radius_a * inverse_sum);
+    let spin_a = Vector3s::from_fn(arch, |k| ma[k].angular_velocity);
+    let spin_b = Vector3s::from_fn(arch, |k| mb[k].angular_velocity);
+    let relative_velocity = (Vector3s::from_fn(arch, |k| ma[k].velocity) + spin_a.cross(&arm_a))
+        - (Vector3s::from_fn(arch, |k| mb[k].velocity) + spin_b.cross(&arm_b));
+    KinematicsLanes {
         normal,
         overlap,
-        bodies,
+        bodies: BodyPairs {
+            radius_i: radius_a,
+            radius_j: radius_b,
+            mass_i: Lanes::from_fn(arch, |k| ma[k].mass),
+            mass_j: Lanes::from_fn(arch, |k| mb[k].mass),
+        },
         relative_velocity,
-        angular_velocity_i: ma.angular_velocity,
-        angular_velocity_j: mb.angular_velocity,
+        angular_velocity_i: spin_a,
+        angular_velocity_j: spin_b,
         dt,
-    };
-    Some(law.force(pair, &kinematics, history))
+    }
 }
 
 /// The force of one sphere–wall contact, or `None` (the contact is dropped) when apart.
@@ -1571,14 +1607,33 @@ macro_rules! best_instructions {
     };
 }
 
-best_instructions! {
-    /// [`pair_chunk_body`] compiled for the best instruction set.
-    fn pair_chunk<'a, 'b, 'c, 'd; L: ContactLaw>(
-        inputs: &'a ForceInputs<'b, L>,
-        spheres: std::ops::Range<usize>,
-        pairs: PairSlices<'c, L::History>,
-        sums: &'d mut [(Vector3<f64>, Vector3<f64>)],
-    ) -> usize = pair_chunk_body;
+/// [`pair_chunk_body`] with the contact laws in AVX lanes where the CPU has AVX2 (compiled for
+/// it and chosen at run time), in portable lanes elsewhere; the results are the same bits.
+fn pair_chunk<L: ContactLaw>(
+    inputs: &ForceInputs<'_, L>,
+    spheres: std::ops::Range<usize>,
+    pairs: PairSlices<'_, L::History>,
+    sums: &mut [(Vector3<f64>, Vector3<f64>)],
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx) = dem_contact::Avx::try_new() {
+        struct Operation<'a, 'b, 'c, 'd, L: ContactLaw> {
+            avx: dem_contact::Avx,
+            inputs: &'a ForceInputs<'b, L>,
+            spheres: std::ops::Range<usize>,
+            pairs: PairSlices<'c, L::History>,
+            sums: &'d mut [(Vector3<f64>, Vector3<f64>)],
+        }
+        impl<L: ContactLaw> pulp::WithSimd for Operation<'_, '_, '_, '_, L> {
+            type Output = usize;
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _simd: S) -> usize {
+                pair_chunk_body(self.avx, self.inputs, self.spheres, self.pairs, self.sums)
+            }
+        }
+        return pulp::Simd::vectorize(avx.0, Operation { avx, inputs, spheres, pairs, sums });
+    }
+    pair_chunk_body(dem_contact::Portable, inputs, spheres, pairs, sums)
 }
 
 best_instructions! {
@@ -1623,57 +1678,136 @@ best_instructions! {
     ) -> (Option<(usize, bool)>, f64) = advance_chunk_body;
 }
 
+/// A pair that touched is apart: a fresh history and no j side. Written only for a pair that
+/// touched, so that the many listed-but-apart pairs cost one byte each.
+#[inline(always)]
+fn forget<H: Default>(histories: &mut [H], jsides: &mut [JSide], active: &mut [bool], c: usize) {
+    histories[c] = H::default();
+    jsides[c] = JSide::ZERO;
+    active[c] = false;
+}
+
+/// Evaluates a group of near pairs in the lanes of `arch` and stores the results: each i
+/// side added to its sphere's sum, the j side, the history and the touch flag per pair. Returns
+/// the number of pairs.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn evaluate_group<L: ContactLaw, A: LaneArch>(
+    arch: A,
+    inputs: &ForceInputs<'_, L>,
+    group: &mut LaneGroup,
+    histories: &mut [L::History],
+    jsides: &mut [JSide],
+    active: &mut [bool],
+    sums: &mut [(Vector3<f64>, Vector3<f64>)],
+    first_sphere: usize,
+) -> usize {
+    let n = inputs.n_materials;
+    let pair_of = |i: usize, j: usize| {
+        let (a, b) = (&inputs.motion[i], &inputs.motion[j]);
+        &inputs.table[a.material as usize * n + b.material as usize]
+    };
+    if inputs.max_range > 0.0 {
+        // Near within the largest range, but perhaps not within this pair's own.
+        let mut within = LaneGroup::default();
+        for k in 0..group.len {
+            let (i, j, c) = (group.i[k], group.j[k], group.slot[k]);
+            let (pa, pb) = (&inputs.pose[i], &inputs.pose[j]);
+            let distance2 = (pb.position - pa.position).norm_squared();
+            let sides = ((pa, &inputs.motion[i]), (pb, &inputs.motion[j]));
+            if within_range(inputs.law, pair_of(i, j), sides.0, sides.1, distance2) {
+                (within.i[within.len], within.j[within.len], within.slot[within.len]) = (i, j, c);
+                within.len += 1;
+            } else if active[c] {
+                forget(histories, jsides, active, c);
+            }
+        }
+        *group = within;
+        if group.len == 0 {
+            return 0;
+        }
+    }
+    // A short group (the chunk's last) repeats its first pair in the empty lanes, whose
+    // results are dropped.
+    let mut full = *group;
+    for k in group.len..LANES {
+        (full.i[k], full.j[k], full.slot[k]) = (group.i[0], group.j[0], group.slot[0]);
+    }
+    let pairs = std::array::from_fn(|k| pair_of(full.i[k], full.j[k]));
+    let kinematics = group_kinematics(arch, &full, inputs.pose, inputs.motion, inputs.dt);
+    let mut lane_histories = std::array::from_fn(|k| histories[full.slot[k]]);
+    let forces = inputs.law.force_lanes(pairs, &kinematics, &mut lane_histories).to_array();
+    for (k, f) in forces.iter().enumerate().take(group.len) {
+        let (c, sum) = (group.slot[k], &mut sums[group.i[k] - first_sphere]);
+        sum.0 += f.force;
+        sum.1 += f.torque_i;
+        jsides[c] = JSide { force: f.force, torque: f.torque_j };
+        active[c] = true;
+        histories[c] = lane_histories[k];
+    }
+    group.len
+}
+
 /// Sphere–sphere forces of the pairs whose sphere *i* is in `spheres`, in key order: the i side
 /// summed into `sums` (one entry per sphere of the chunk), the j side stored per pair. Returns
 /// the number of touching pairs.
+///
+/// The touching pairs are evaluated [`LANES`] at a time ([`ContactLaw::force_lanes`]), across
+/// spheres *i*; each result is then added to its sphere's sum in key order, as one at a time
+/// would, so the sums keep their bits.
 #[inline(always)]
-fn pair_chunk_body<L: ContactLaw>(
+fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
+    arch: A,
     inputs: &ForceInputs<'_, L>,
     spheres: std::ops::Range<usize>,
     pairs: PairSlices<'_, L::History>,
     sums: &mut [(Vector3<f64>, Vector3<f64>)],
 ) -> usize {
     let PairSlices { first: pair0, histories, jsides, active } = pairs;
-    let n = inputs.n_materials;
+    let first_sphere = spheres.start;
     let mut touching = 0;
-    for (i, sum) in spheres.zip(sums.iter_mut()) {
+    let mut group = LaneGroup::default();
+    let mut waiting = 0;
+    for i in spheres {
         let pa = &inputs.pose[i];
-        let ma = &inputs.motion[i];
-        let mut force = Vector3::zeros();
-        let mut torque = Vector3::zeros();
+        sums[i - first_sphere] = (Vector3::zeros(), Vector3::zeros());
         let contacts = inputs.i_start[i] as usize..inputs.i_start[i + 1] as usize;
         for (c, &key) in (contacts.start - pair0..).zip(&inputs.keys[contacts]) {
             let j = split_key(key).1 as usize;
             let pb = &inputs.pose[j];
-            // Apart beyond the largest range of any law pair: only the pose was read.
+            // Within the largest range of any law pair: only the pose is read here. The pair
+            // is written to the group's next slot whether or not, and the group grows only
+            // if: near and apart follow no pattern the branch predictor could learn.
             let bound = pa.radius + pb.radius + inputs.max_range;
-            let separated = (pb.position - pa.position).norm_squared() >= bound * bound;
-            let result = if separated {
-                None
-            } else {
-                let mb = &inputs.motion[j];
-                let pair = &inputs.table[ma.material as usize * n + mb.material as usize];
-                pair_force(inputs.law, pair, pa, ma, pb, mb, inputs.dt, &mut histories[c])
-            };
-            match result {
-                Some(f) => {
-                    touching += 1;
-                    force += f.force;
-                    torque += f.torque_i;
-                    jsides[c] = JSide { force: f.force, torque: f.torque_j };
-                    active[c] = true;
-                }
-                None if active[c] => {
-                    // Apart: a fresh history and no j side. Written only for a pair that
-                    // touched, so that the many listed-but-apart pairs cost one byte each.
-                    histories[c] = L::History::default();
-                    jsides[c] = JSide::ZERO;
-                    active[c] = false;
-                }
-                None => {}
+            let near = (pb.position - pa.position).norm_squared() < bound * bound;
+            // (The length lives in a register, not in the group, which is in memory; the
+            // remainder is a no-op that spares a bounds check.)
+            let k = waiting % LANES;
+            (group.i[k], group.j[k], group.slot[k]) = (i, j, c);
+            waiting += usize::from(near);
+            if waiting == LANES {
+                group.len = LANES;
+                waiting = 0;
+                touching += evaluate_group(
+                    arch,
+                    inputs,
+                    &mut group,
+                    histories,
+                    jsides,
+                    active,
+                    sums,
+                    first_sphere,
+                );
+            }
+            if !near && active[c] {
+                forget(histories, jsides, active, c);
             }
         }
-        *sum = (force, torque);
+    }
+    if waiting > 0 {
+        group.len = waiting;
+        touching +=
+            evaluate_group(arch, inputs, &mut group, histories, jsides, active, sums, first_sphere);
     }
     touching
 }

@@ -9,6 +9,7 @@
 //! (`δ > 0`), so the interaction range is zero. (EDEM's V1/V2 differ from this by constant
 //! factors: `k` values do not transfer between codes.)
 
+use crate::lanes::{BodyPairs, LANES, LaneArch, Lanes};
 use crate::material::require_non_negative;
 use crate::{BodyPair, CohesionModel, PairCoefficients, ParamError};
 
@@ -27,6 +28,16 @@ impl CohesionModel for NoCohesion {
     #[inline(always)]
     fn attraction(&self, _pair: &(), _overlap: f64, _bodies: &BodyPair) -> f64 {
         0.0
+    }
+
+    #[inline(always)]
+    fn attraction_lanes<A: LaneArch>(
+        &self,
+        _pairs: [&(); LANES],
+        overlap: Lanes<A>,
+        _bodies: &BodyPairs<A>,
+    ) -> Lanes<A> {
+        overlap.splat_like(0.0)
     }
 }
 
@@ -53,5 +64,19 @@ impl CohesionModel for LinearCohesion {
     #[inline(always)]
     fn attraction(&self, energy_density: &f64, overlap: f64, bodies: &BodyPair) -> f64 {
         energy_density * Self::contact_area(overlap, bodies)
+    }
+
+    #[inline(always)]
+    fn attraction_lanes<A: LaneArch>(
+        &self,
+        densities: [&f64; LANES],
+        overlap: Lanes<A>,
+        bodies: &BodyPairs<A>,
+    ) -> Lanes<A> {
+        let energy_density = Lanes::from_fn(overlap.arch(), |k| *densities[k]);
+        let area = std::f64::consts::TAU
+            * bodies.effective_radius()
+            * overlap.max(overlap.splat_like(0.0));
+        energy_density * area
     }
 }

@@ -27,6 +27,7 @@
 //!   densities (the particle's own density against a wall). A single solid sphere (of either
 //!   material) is never shortened.
 
+use crate::lanes::{BodyPairs, LANES, LaneArch, Lanes, NormalResponses};
 use crate::laws::require_one_deformable;
 use crate::material::{effective_shear_modulus, effective_youngs_modulus};
 use crate::registry::{FromSpec, LawSpec};
@@ -117,6 +118,33 @@ impl NormalModel for HertzMindlin {
             tangential_stiffness,
             tangential_damping: pair.dashpot_prefactor
                 * (tangential_stiffness * effective_mass).sqrt(),
+        }
+    }
+
+    #[inline(always)]
+    fn respond_lanes<A: LaneArch>(
+        &self,
+        pairs: [&HertzMindlinPair; LANES],
+        overlap: Lanes<A>,
+        approach_speed: Lanes<A>,
+        bodies: &BodyPairs<A>,
+        _histories: &mut [(); LANES],
+    ) -> NormalResponses<A> {
+        let arch = overlap.arch();
+        let youngs = Lanes::from_fn(arch, |k| pairs[k].effective_youngs_modulus);
+        let shear = Lanes::from_fn(arch, |k| pairs[k].effective_shear_modulus);
+        let prefactor = Lanes::from_fn(arch, |k| pairs[k].dashpot_prefactor);
+        let effective_mass = bodies.effective_mass();
+        let contact_radius = (bodies.effective_radius() * overlap).sqrt();
+        let normal_stiffness = 2.0 * youngs * contact_radius;
+        let tangential_stiffness = 8.0 * shear * contact_radius;
+        let secant_stiffness = 2.0 / 3.0 * normal_stiffness;
+        let damping = prefactor * (normal_stiffness * effective_mass).sqrt();
+        NormalResponses {
+            force: secant_stiffness * overlap + damping * approach_speed,
+            stiffness: secant_stiffness,
+            tangential_stiffness,
+            tangential_damping: prefactor * (tangential_stiffness * effective_mass).sqrt(),
         }
     }
 }

@@ -26,6 +26,9 @@
 
 use nalgebra::Vector3;
 
+use crate::lanes::{
+    self, KinematicsLanes, LANES, LaneArch, Lanes, NormalResponses, RollingTorques, Vector3s,
+};
 use crate::material::require_non_negative;
 use crate::submodels::rotate_into_plane;
 use crate::{
@@ -54,6 +57,17 @@ impl RollingModel for NoRolling {
         _history: &mut (),
     ) -> RollingTorque {
         RollingTorque::default()
+    }
+
+    #[inline(always)]
+    fn torque_lanes<A: LaneArch>(
+        &self,
+        _pairs: [&(); LANES],
+        _normal: &NormalResponses<A>,
+        kinematics: &KinematicsLanes<A>,
+        _histories: &mut [(); LANES],
+    ) -> RollingTorques<A> {
+        RollingTorques::zeros(kinematics.arch())
     }
 }
 
@@ -97,6 +111,37 @@ impl RollingModel for ConstantDirectionalTorque {
             torque_j,
         }
     }
+
+    #[inline(always)]
+    fn torque_lanes<A: LaneArch>(
+        &self,
+        rolling_frictions: [&f64; LANES],
+        normal: &NormalResponses<A>,
+        kinematics: &KinematicsLanes<A>,
+        _histories: &mut [(); LANES],
+    ) -> RollingTorques<A> {
+        let arch = kinematics.arch();
+        let rolling_friction = Lanes::from_fn(arch, |k| *rolling_frictions[k]);
+        let magnitude = rolling_friction * normal.compressive_force();
+        let bodies = &kinematics.bodies;
+        let torque_j = bodies.radius_j.is_finite().select3(
+            (-unit_or_zero_lanes(&kinematics.angular_velocity_j))
+                .scale(magnitude * bodies.radius_j),
+            Vector3s::zeros(arch),
+        );
+        RollingTorques {
+            torque_i: (-unit_or_zero_lanes(&kinematics.angular_velocity_i))
+                .scale(magnitude * bodies.radius_i),
+            torque_j,
+        }
+    }
+}
+
+/// [`unit_or_zero`] lane by lane.
+#[inline(always)]
+fn unit_or_zero_lanes<A: LaneArch>(vector: &Vector3s<A>) -> Vector3s<A> {
+    let length = vector.norm_squared().sqrt();
+    length.gt(length.splat_like(0.0)).select3(vector.divide(length), Vector3s::zeros(vector.arch()))
 }
 
 /// The elastic–plastic spring–dashpot rolling model with viscous damping ratio `η_r`.
@@ -190,6 +235,54 @@ impl RollingModel for Epsd {
             if total_squared > cap * cap { total * (cap / total_squared.sqrt()) } else { total }
         };
         RollingTorque { torque_i: total, torque_j: -total }
+    }
+
+    #[inline(always)]
+    fn torque_lanes<A: LaneArch>(
+        &self,
+        rolling_frictions: [&f64; LANES],
+        normal: &NormalResponses<A>,
+        kinematics: &KinematicsLanes<A>,
+        histories: &mut [RollingSpring; LANES],
+    ) -> RollingTorques<A> {
+        let arch = kinematics.arch();
+        let rolling_friction = Lanes::from_fn(arch, |k| *rolling_frictions[k]);
+        let bodies = &kinematics.bodies;
+        let normal_direction = &kinematics.normal;
+        let relative_spin = kinematics.angular_velocity_i - kinematics.angular_velocity_j;
+        let rolling_rate =
+            relative_spin - normal_direction.scale(relative_spin.dot(normal_direction));
+        let effective_radius = bodies.effective_radius();
+        let stiffness = Self::STIFFNESS_PREFACTOR
+            * normal.stiffness
+            * rolling_friction
+            * rolling_friction
+            * effective_radius
+            * effective_radius;
+        let history = Vector3s::from_fn(arch, |k| histories[k].torque);
+        let spring = lanes::rotate_into_plane(history, normal_direction)
+            - rolling_rate.scale(stiffness * kinematics.dt);
+        let cap = rolling_friction * effective_radius * normal.compressive_force();
+        let spring_squared = spring.norm_squared();
+        let slipping = spring_squared.gt(cap * cap);
+        let capped = spring.scale(cap / spring_squared.sqrt());
+        let kept = slipping.select3(capped, spring);
+        for (history, torque) in histories.iter_mut().zip(kept.to_array()) {
+            history.torque = torque;
+        }
+        let total = if self.viscous_damping == 0.0 {
+            kept
+        } else {
+            let inverse_inertia = 1.0 / (1.4 * bodies.mass_i * bodies.radius_i * bodies.radius_i)
+                + 1.0 / (1.4 * bodies.mass_j * bodies.radius_j * bodies.radius_j);
+            let damping = self.viscous_damping * 2.0 * (stiffness / inverse_inertia).sqrt();
+            let damped = spring - rolling_rate.scale(damping);
+            let damped_squared = damped.norm_squared();
+            let over = damped_squared.gt(cap * cap);
+            let damped = over.select3(damped.scale(cap / damped_squared.sqrt()), damped);
+            slipping.select3(capped, damped)
+        };
+        RollingTorques { torque_i: total, torque_j: -total }
     }
 
     fn swap_history(history: &mut RollingSpring) {

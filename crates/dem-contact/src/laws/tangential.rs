@@ -10,6 +10,7 @@
 
 use nalgebra::Vector3;
 
+use crate::lanes::{self, KinematicsLanes, LANES, LaneArch, Lanes, NormalResponses, Vector3s};
 use crate::material::require_non_negative;
 use crate::submodels::rotate_into_plane;
 use crate::{Kinematics, NormalResponse, PairCoefficients, ParamError, TangentialModel};
@@ -61,6 +62,36 @@ impl TangentialModel for CoulombSpring {
             history.displacement = displacement;
             trial
         }
+    }
+
+    #[inline(always)]
+    fn force_lanes<A: LaneArch>(
+        &self,
+        frictions: [&f64; LANES],
+        normal: &NormalResponses<A>,
+        kinematics: &KinematicsLanes<A>,
+        histories: &mut [TangentialSpring; LANES],
+    ) -> Vector3s<A> {
+        let arch = kinematics.arch();
+        let friction = Lanes::from_fn(arch, |k| *frictions[k]);
+        let spring = Vector3s::from_fn(arch, |k| histories[k].displacement);
+        let tangential_velocity = kinematics.tangential_velocity();
+        let displacement = lanes::rotate_into_plane(spring, &kinematics.normal)
+            + tangential_velocity.scale(Lanes::splat(arch, kinematics.dt));
+        let trial = (-displacement).scale(normal.tangential_stiffness)
+            - tangential_velocity.scale(normal.tangential_damping);
+        let cap = friction * normal.compressive_force();
+        let trial_squared = trial.norm_squared();
+        let slipping = trial_squared.gt(cap * cap);
+        let capped = trial.scale(cap / trial_squared.sqrt());
+        let stiff = normal.tangential_stiffness.gt(Lanes::splat(arch, 0.0));
+        let reset =
+            stiff.select3((-capped).divide(normal.tangential_stiffness), Vector3s::zeros(arch));
+        let kept = slipping.select3(reset, displacement);
+        for (history, displacement) in histories.iter_mut().zip(kept.to_array()) {
+            history.displacement = displacement;
+        }
+        slipping.select3(capped, trial)
     }
 
     fn swap_history(history: &mut TangentialSpring) {
