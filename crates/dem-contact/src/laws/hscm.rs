@@ -29,6 +29,7 @@
 //! - **Rolling stiffness basis**: rolling models read `kn = K1`.
 //! - **Critical time step**: the period of the stiffest branch, `2π sqrt(m* / K2)`.
 
+use crate::lanes::{BodyPairs, LANES, LaneArch, Lanes, NormalResponses};
 use crate::laws::require_one_deformable;
 use crate::material::{require_in_closed_open, require_positive};
 use crate::registry::{FromSpec, LawSpec};
@@ -140,6 +141,47 @@ impl NormalModel for Hscm {
         let force = if elastic > 0.0 { (elastic + damping * approach_speed).max(0.0) } else { 0.0 };
         let tangential_stiffness = self.tangential_stiffness_factor * loading;
         NormalResponse {
+            force,
+            stiffness: loading,
+            tangential_stiffness,
+            tangential_damping: 2.0
+                * self.damping_factor
+                * (effective_mass * tangential_stiffness).sqrt(),
+        }
+    }
+
+    #[inline(always)]
+    fn respond_lanes<A: LaneArch>(
+        &self,
+        pairs: [&HscmPair; LANES],
+        overlap: Lanes<A>,
+        approach_speed: Lanes<A>,
+        bodies: &BodyPairs<A>,
+        histories: &mut [HscmHistory; LANES],
+    ) -> NormalResponses<A> {
+        let arch = overlap.arch();
+        let yield_strength = Lanes::from_fn(arch, |k| pairs[k].yield_strength);
+        let restitution_squared = Lanes::from_fn(arch, |k| pairs[k].restitution_squared);
+        let residual_overlap = Lanes::from_fn(arch, |k| histories[k].residual_overlap);
+        let effective_mass = bodies.effective_mass();
+        let loading = 5.0 * bodies.effective_radius() * yield_strength;
+        let unloading = loading / restitution_squared;
+        let virgin_force = loading * overlap;
+        let unloading_force = unloading * (overlap - residual_overlap);
+        let on_virgin_curve = virgin_force.le(unloading_force);
+        let residual_overlap = on_virgin_curve
+            .select(overlap * (1.0 - restitution_squared), residual_overlap)
+            .to_array();
+        for (history, residual) in histories.iter_mut().zip(residual_overlap) {
+            history.residual_overlap = residual;
+        }
+        let elastic = on_virgin_curve.select(virgin_force, unloading_force);
+        let branch_stiffness = on_virgin_curve.select(loading, unloading);
+        let damping = 2.0 * self.damping_factor * (effective_mass * branch_stiffness).sqrt();
+        let zero = overlap.splat_like(0.0);
+        let force = elastic.gt(zero).select((elastic + damping * approach_speed).max(zero), zero);
+        let tangential_stiffness = self.tangential_stiffness_factor * loading;
+        NormalResponses {
             force,
             stiffness: loading,
             tangential_stiffness,
