@@ -3,13 +3,16 @@
 //! Every registered combination (`LawSpec::all_combinations`) is dispatched to its concrete,
 //! monomorphised law and evaluated on a fixed batch of sphere–sphere contacts in contact (with
 //! their histories carried from call to call, as in a simulation). Throughput is reported in
-//! contact evaluations per second.
+//! contact evaluations per second: one contact at a time (`force`, built for the portable
+//! instruction set) and, where the CPU has AVX2, both one at a time and four at a time in vector
+//! lanes (`force_lanes`) compiled for it, as the engine's pair pass runs them.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dem_contact::{
-    BodyPair, ContactLaw, Kinematics, LawSpec, LawVisitor, Material, PairCoefficients,
+    BodyPair, ContactLaw, Kinematics, KinematicsLanes, LANES, LawSpec, LawVisitor, Material,
+    PairCoefficients,
 };
 use nalgebra::Vector3;
 
@@ -68,7 +71,68 @@ impl LawVisitor for Bench<'_> {
                 black_box(sum)
             });
         });
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx) = dem_contact::Avx::try_new() {
+            let lanes: Vec<KinematicsLanes<_>> = contacts
+                .chunks_exact(LANES)
+                .map(|g| KinematicsLanes::gather(avx, &std::array::from_fn(|k| g[k])))
+                .collect();
+            for laned in [false, true] {
+                let label =
+                    format!("{}/avx2-{}", self.label, if laned { "lanes" } else { "scalar" });
+                group.bench_function(&label, |b| {
+                    b.iter(|| {
+                        let batch = AvxBatch {
+                            law: &law,
+                            pair: &pair,
+                            contacts: &contacts,
+                            lanes: &lanes,
+                            histories: &mut histories,
+                            laned,
+                        };
+                        black_box(pulp::Simd::vectorize(avx.0, batch))
+                    });
+                });
+            }
+        }
         group.finish();
+    }
+}
+
+/// One pass over the batch inside AVX2-enabled code, one at a time or four at a time.
+#[cfg(target_arch = "x86_64")]
+struct AvxBatch<'a, L: ContactLaw> {
+    law: &'a L,
+    pair: &'a L::Pair,
+    contacts: &'a [Kinematics],
+    lanes: &'a [KinematicsLanes<dem_contact::Avx>],
+    histories: &'a mut [L::History; BATCH],
+    laned: bool,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<L: ContactLaw> pulp::WithSimd for AvxBatch<'_, L> {
+    type Output = Vector3<f64>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vector3<f64> {
+        let mut sum = Vector3::zeros();
+        if self.laned {
+            for (group, histories) in self.lanes.iter().zip(self.histories.chunks_exact_mut(LANES))
+            {
+                let histories: &mut [L::History; LANES] =
+                    histories.try_into().expect("chunks of LANES");
+                let forces = self.law.force_lanes([self.pair; LANES], black_box(group), histories);
+                for f in forces.to_array() {
+                    sum += f.force + f.torque_i;
+                }
+            }
+        } else {
+            for (kinematics, history) in self.contacts.iter().zip(self.histories.iter_mut()) {
+                let f = self.law.force(black_box(self.pair), black_box(kinematics), history);
+                sum += f.force + f.torque_i;
+            }
+        }
+        sum
     }
 }
 
