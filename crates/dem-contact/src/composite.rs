@@ -14,7 +14,9 @@
 use nalgebra::Vector3;
 
 use crate::kinematics::lever_arms;
-use crate::lanes::{ContactForces, KinematicsLanes, LANES, LaneArch, Vector3s, unzip3};
+use crate::lanes::{
+    ContactForces, KinematicsLanes, LANES, LaneArch, Vector3s, force_lane_by_lane, unzip3,
+};
 use crate::{
     BodyPair, CohesionModel, ContactForce, ContactLaw, Kinematics, Material, NormalModel,
     PairCoefficients, ParamError, RollingModel, TangentialModel,
@@ -163,10 +165,7 @@ where
     ) -> ContactForces<A> {
         let overlap = kinematics.overlap;
         if overlap.le(overlap.splat_like(0.0)).any() {
-            let contacts = kinematics.to_array();
-            let forces =
-                std::array::from_fn(|k| self.force(pairs[k], &contacts[k], &mut histories[k]));
-            return ContactForces::gather(kinematics.arch(), &forces);
+            return force_lane_by_lane(self, pairs, kinematics, histories);
         }
         let bodies = &kinematics.bodies;
         let normal_direction = kinematics.normal;

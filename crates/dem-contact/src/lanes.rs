@@ -26,7 +26,7 @@ use std::fmt::Debug;
 
 use nalgebra::Vector3;
 
-use crate::{BodyPair, ContactForce, Kinematics, NormalResponse, RollingTorque};
+use crate::{BodyPair, ContactForce, ContactLaw, Kinematics, NormalResponse, RollingTorque};
 
 /// Contacts per lane group.
 pub const LANES: usize = 4;
@@ -723,6 +723,20 @@ pub fn rotate_into_plane<A: LaneArch>(vector: Vector3s<A>, normal: &Vector3s<A>)
     projected_squared
         .gt(0.25 * length_squared)
         .select3(projected.scale((length_squared / projected_squared).sqrt()), projected)
+}
+
+/// [`ContactLaw::force`] on each lane in turn: the default of [`ContactLaw::force_lanes`], and
+/// the composite law's way with a group that has a lane apart.
+#[inline(always)]
+pub fn force_lane_by_lane<L: ContactLaw + ?Sized, A: LaneArch>(
+    law: &L,
+    pairs: [&L::Pair; LANES],
+    kinematics: &KinematicsLanes<A>,
+    histories: &mut [L::History; LANES],
+) -> ContactForces<A> {
+    let contacts = kinematics.to_array();
+    let forces = std::array::from_fn(|k| law.force(pairs[k], &contacts[k], &mut histories[k]));
+    ContactForces::gather(kinematics.arch(), &forces)
 }
 
 /// Splits an array of triples into three arrays (the composite's history into its parts').

@@ -119,9 +119,7 @@ pub trait ContactLaw: Send + Sync {
         kinematics: &KinematicsLanes<A>,
         histories: &mut [Self::History; LANES],
     ) -> ContactForces<A> {
-        let contacts = kinematics.to_array();
-        let forces = std::array::from_fn(|k| self.force(pairs[k], &contacts[k], &mut histories[k]));
-        ContactForces::gather(kinematics.arch(), &forces)
+        lanes::force_lane_by_lane(self, pairs, kinematics, histories)
     }
 
     /// The contact was stored as (i, j) and is now seen as (j, i): turn the vector parts of the

@@ -1452,7 +1452,8 @@ fn within_range<L: ContactLaw>(
     distance2 < limit * limit
 }
 
-/// Up to [`LANES`] touching pairs of a chunk, waiting to be evaluated together.
+/// Up to [`LANES`] pairs of a chunk within reach (of the largest range), waiting to be
+/// evaluated together.
 #[derive(Clone, Copy, Default)]
 struct LaneGroup {
     len: usize,
@@ -1752,7 +1753,7 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
 /// summed into `sums` (one entry per sphere of the chunk), the j side stored per pair. Returns
 /// the number of touching pairs.
 ///
-/// The touching pairs are evaluated [`LANES`] at a time ([`ContactLaw::force_lanes`]), across
+/// The pairs within reach are evaluated [`LANES`] at a time ([`ContactLaw::force_lanes`]), across
 /// spheres *i*; each result is then added to its sphere's sum in key order, as one at a time
 /// would, so the sums keep their bits.
 #[inline(always)]
