@@ -858,9 +858,14 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// The engine-revision fingerprint of the frozen scenario run for 0.3 s, with its own law or
 /// with `law` in its place: (revision, steps, FNV-1a of the final state's CSV).
 fn fingerprint(law: Option<LawSpec>, tag: &str) -> (u32, u64, u64) {
-    let frozen = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fingerprint.scenario.ron");
+    fingerprint_of("fingerprint.scenario.ron", 0.3, law, tag)
+}
+
+/// As [`fingerprint`], of the frozen scenario `file` in `tests/` run for `seconds`.
+fn fingerprint_of(file: &str, seconds: f64, law: Option<LawSpec>, tag: &str) -> (u32, u64, u64) {
+    let frozen = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
     let mut loaded = LoadedScenario::from_file(&frozen).unwrap();
-    loaded.scenario.time.max_time = 0.3;
+    loaded.scenario.time.max_time = seconds;
     if let Some(law) = law {
         loaded.scenario.law = law;
     }
@@ -887,7 +892,20 @@ fn results_change_only_with_the_engine_revision() {
     // the new fingerprint here.
     assert_eq!(
         fingerprint(None, "hscm"),
-        (3, 4549, 12_930_389_437_228_711_501),
+        (4, 4549, 12_930_389_437_228_711_501),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}
+
+#[test]
+fn mixed_body_results_change_only_with_the_engine_revision() {
+    // Straws of 7 spheres and films of 25 poured together: with bodies of different sphere
+    // counts the spatial sort moves the chunks' sphere boundaries, a path the same-sized
+    // bodies of the other two fingerprints never take (revision 4 fixed a bug there, which
+    // the first 0.3 s do not reach: by 0.8 s revision 3 gave 18374314884158167905).
+    assert_eq!(
+        fingerprint_of("fingerprint-mixed.scenario.ron", 0.8, None, "mixed"),
+        (4, 66_120, 2_862_170_168_020_961_086),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -899,7 +917,7 @@ fn hertz_mindlin_results_change_only_with_the_engine_revision() {
     // the HSCM path, so they need a fingerprint of their own.
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
-        (3, 17_276, 2_349_989_880_166_936_157),
+        (4, 17_276, 2_349_989_880_166_936_157),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

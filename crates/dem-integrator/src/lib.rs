@@ -42,7 +42,12 @@
 /// Revision 2: the critical step uses each template's contact mass (issue #5, VALIDATION E18).
 /// Revision 3: Hertz–Mindlin's step against a wall takes the particle material's Rayleigh time
 /// only, not the wall's (VALIDATION E21). HSCM and Hooke results are unchanged.
-pub const ENGINE_REVISION: u32 = 3;
+/// Revision 4: after a neighbour rebuild that sorted the bodies, the force pass splits the
+/// spheres into chunks as the bodies now lie; before, a world of bodies with different sphere
+/// counts (straws and films) used the ranges of the old order for that step, and spheres near
+/// a chunk border restarted their wall contacts' springs (VALIDATION E22). Worlds whose bodies
+/// all have the same sphere count are unchanged.
+pub const ENGINE_REVISION: u32 = 4;
 
 mod checkpoint;
 pub mod decks;

@@ -796,9 +796,17 @@ impl<L: ContactLaw> World<L> {
             max_wall_disp2 = max_wall_disp2.max((w.offset - w.offset_at_build).norm_squared());
         }
         let half_skin2 = 0.25 * self.config.skin * self.config.skin;
-        if self.needs_rebuild || max_disp2 > half_skin2 || max_wall_disp2 > half_skin2 {
+        // A rebuild may sort the bodies; when their sphere counts differ, that moves the first
+        // sphere of every chunk, and the force pass must split the spheres as the bodies now lie
+        // (with the old bounds a sphere near a chunk border would miss its wall contacts, which
+        // are grouped by the new chunks).
+        let bounds = if self.needs_rebuild || max_disp2 > half_skin2 || max_wall_disp2 > half_skin2
+        {
             self.rebuild();
-        }
+            self.chunk_sphere_bounds()
+        } else {
+            bounds
+        };
         lap(&mut self.timings.neighbours);
 
         // 4. Forces: pairs (summed on sphere i at once) and walls, one pass per chunk.
@@ -2053,8 +2061,10 @@ mod tests {
 
     /// 640 spheres of two sizes on a jittered lattice in a 40 mm box, moving at random: contacts
     /// (sphere–sphere and sphere–wall, with tangential and rolling springs) within a few steps,
-    /// three body chunks.
-    fn packed_world(sort_interval: u64) -> World<Law> {
+    /// three body chunks. With `doublets`, every second body is a clump of two small spheres
+    /// instead of one small sphere, so that bodies have different sphere counts and a spatial
+    /// sort moves the chunks' sphere boundaries.
+    fn packed_world_of(sort_interval: u64, doublets: bool) -> World<Law> {
         let law = Composite::new(HertzMindlin, CoulombSpring, NoCohesion, Epsd::default());
         let material = Material {
             density: 1000.0,
@@ -2068,10 +2078,15 @@ mod tests {
             rolling_friction: 0.2,
             cohesion_energy_density: 0.0,
         };
-        let templates = vec![
-            ParticleTemplate::sphere("large", 0.0025, 1000.0, 0).unwrap(),
-            ParticleTemplate::sphere("small", 0.0015, 1000.0, 0).unwrap(),
-        ];
+        let second = if doublets {
+            let sphere =
+                |x: f64| dem_geometry::Sphere { centre: Vector3::new(x, 0.0, 0.0), radius: 0.0012 };
+            let clump = dem_geometry::Clump::new(vec![sphere(-0.0012), sphere(0.0012)], 1000.0);
+            ParticleTemplate::from_clump("doublet", &clump.unwrap(), 0).unwrap()
+        } else {
+            ParticleTemplate::sphere("small", 0.0015, 1000.0, 0).unwrap()
+        };
+        let templates = vec![ParticleTemplate::sphere("large", 0.0025, 1000.0, 0).unwrap(), second];
         let config = WorldConfig {
             skin: 0.0005,
             domain: Domain { min: Vector3::repeat(-0.1), max: Vector3::repeat(0.1) },
@@ -2118,6 +2133,10 @@ mod tests {
                 .unwrap();
         }
         world
+    }
+
+    fn packed_world(sort_interval: u64) -> World<Law> {
+        packed_world_of(sort_interval, false)
     }
 
     /// Every body's (position, velocity, angular momentum), by id.
@@ -2195,6 +2214,26 @@ mod tests {
             spread(&sorted),
             spread(&plain)
         );
+    }
+
+    #[test]
+    fn spatial_sorting_of_bodies_with_different_sphere_counts_keeps_every_wall_contact() {
+        // Sorting bodies of one and two spheres moves the first sphere of every body chunk, so
+        // the force pass after a sort must take the chunks' sphere ranges from the new order:
+        // with the old ranges a sphere near a chunk border looks for its wall contacts in the
+        // wrong chunk, restarts their tangential and rolling springs, and the runs part by far
+        // more than round-off.
+        let mut plain = packed_world_of(0, true);
+        let mut sorted = packed_world_of(1, true);
+        plain.run(400).unwrap();
+        sorted.run(400).unwrap();
+        assert!(sorted.rebuilds() >= 3, "{} rebuilds", sorted.rebuilds());
+        let on_walls = |w: &World<Law>| w.wall_entries.iter().map(Vec::len).sum::<usize>();
+        assert!(on_walls(&sorted) > 15, "{} wall contacts", on_walls(&sorted));
+        assert_eq!(on_walls(&plain), on_walls(&sorted));
+        let [dx, dv, dl] = largest_difference(&plain, &sorted);
+        // The tolerance of the single-sphere sort test above: round-off only.
+        assert!(dx < 1e-12 && dv < 1e-9 && dl < 1e-7, "Δx {dx:e} m, Δv {dv:e} m/s, ΔL {dl:e}");
     }
 
     #[test]
