@@ -144,6 +144,9 @@ impl Setup {
             safety_factor: 1.0,
             skin: 0.0005,
             domain: self.domain,
+            // Small chunks, so that these worlds of a few hundred spheres span several (the
+            // determinism and restart tests then cross chunk borders).
+            chunk_spheres: 64,
             ..WorldConfig::default()
         };
         let mut world = World::new(
@@ -892,7 +895,7 @@ fn results_change_only_with_the_engine_revision() {
     // the new fingerprint here.
     assert_eq!(
         fingerprint(None, "hscm"),
-        (4, 4549, 12_930_389_437_228_711_501),
+        (5, 4549, 17_022_921_867_928_573_144),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -902,10 +905,11 @@ fn mixed_body_results_change_only_with_the_engine_revision() {
     // Straws of 7 spheres and films of 25 poured together: with bodies of different sphere
     // counts the spatial sort moves the chunks' sphere boundaries, a path the same-sized
     // bodies of the other two fingerprints never take (revision 4 fixed a bug there, which
-    // the first 0.3 s do not reach: by 0.8 s revision 3 gave 18374314884158167905).
+    // the first 0.3 s do not reach: by 0.8 s revision 3 gave hash 18374314884158167905,
+    // revision 4 2862170168020961086).
     assert_eq!(
         fingerprint_of("fingerprint-mixed.scenario.ron", 0.8, None, "mixed"),
-        (4, 66_120, 2_862_170_168_020_961_086),
+        (5, 66_120, 9_040_318_113_016_521_053),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -917,7 +921,7 @@ fn hertz_mindlin_results_change_only_with_the_engine_revision() {
     // the HSCM path, so they need a fingerprint of their own.
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
-        (4, 17_276, 2_349_989_880_166_936_157),
+        (5, 17_276, 7_201_998_360_194_508_353),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

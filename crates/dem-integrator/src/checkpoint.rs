@@ -17,7 +17,9 @@ use serde::{Deserialize, Serialize};
 use crate::EngineError;
 use crate::history_codec;
 use crate::neighbour::Incidence;
-use crate::world::{BodyDynamics, BodyStatic, SphereKin, SphereStatic, WallEntry, World};
+use crate::world::{
+    BodyDynamics, BodyStatic, SphereKin, SphereStatic, WallEntry, World, chunk_bounds,
+};
 
 const FORMAT: &str = "peanut-dem checkpoint v1";
 
@@ -221,22 +223,20 @@ where
         let wall_histories = history_codec::decode::<L::History>(&s.wall_histories, wall_count)
             .ok_or_else(|| bad("wall-contact histories do not match this world's law".into()))?;
         let mut wall_histories = wall_histories.into_iter();
-        let mut wall_entries = Vec::with_capacity(s.wall_entries.len());
-        for chunk in s.wall_entries {
-            let mut entries = Vec::with_capacity(chunk.len());
-            for m in chunk {
-                let history =
-                    wall_histories.next().ok_or_else(|| bad("wall histories ran out".into()))?;
-                entries.push(WallEntry {
-                    sphere: m.sphere,
-                    wall: m.wall,
-                    feature: m.feature,
-                    history,
-                    force: m.force,
-                    torque: m.torque,
-                });
-            }
-            wall_entries.push(entries);
+        // In sphere order, as the force pass wrote them; grouped again below by this engine's
+        // chunks, which need not be those of the engine that wrote the file.
+        let mut wall_entries = Vec::with_capacity(wall_count);
+        for m in s.wall_entries.into_iter().flatten() {
+            let history =
+                wall_histories.next().ok_or_else(|| bad("wall histories ran out".into()))?;
+            wall_entries.push(WallEntry {
+                sphere: m.sphere,
+                wall: m.wall,
+                feature: m.feature,
+                history,
+                force: m.force,
+                torque: m.torque,
+            });
         }
         for (w, [velocity, offset, at_build]) in self.walls.iter_mut().zip(s.walls) {
             w.velocity = velocity;
@@ -261,11 +261,12 @@ where
         (self.pose, self.motion) = s.kin.iter().map(SphereKin::split).unzip();
         self.reference_positions = s.reference_positions;
         self.wall_masks = s.wall_masks;
-        self.incidence = Incidence::build(&s.keys, n_spheres);
         self.keys = s.keys;
+        self.chunks = chunk_bounds(&self.bodies, self.config.chunk_spheres);
+        self.incidence = Incidence::build(&self.keys, &self.chunk_sphere_bounds());
         self.histories = histories;
         self.clear_j_sides();
-        self.wall_entries = wall_entries;
+        self.wall_entries = self.group_wall_entries(wall_entries);
         Ok(())
     }
 }

@@ -47,7 +47,11 @@
 /// counts (straws and films) used the ranges of the old order for that step, and spheres near
 /// a chunk border restarted their wall contacts' springs (VALIDATION E22). Worlds whose bodies
 /// all have the same sphere count are unchanged.
-pub const ENGINE_REVISION: u32 = 4;
+/// Revision 5: chunks of at least 1024 spheres instead of 256 bodies, and each chunk's force pass
+/// adds the j side of a pair within the chunk to its sphere's sum at once; only pairs across
+/// chunks leave theirs for the summation to gather (VALIDATION E14). The sums are made in a
+/// different order, so results change by round-off.
+pub const ENGINE_REVISION: u32 = 5;
 
 mod checkpoint;
 pub mod decks;

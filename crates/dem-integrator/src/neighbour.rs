@@ -227,30 +227,46 @@ pub struct Incidence {
     pub i_start: Vec<u32>,
     /// Start of each sphere's entries in `j_list` (length spheres + 1).
     pub j_start: Vec<u32>,
-    /// Contact indices grouped by sphere *j*.
+    /// Grouped by sphere *j*, the contacts whose sphere *i* lies in an earlier chunk: the j
+    /// sides that the summation must gather. A pair within one chunk needs no entry, since
+    /// its chunk's pass adds both sides itself.
     pub j_list: Vec<u32>,
 }
 
 impl Incidence {
-    /// Builds the incidence of a sorted key list over `spheres` spheres.
-    pub fn build(keys: &[u64], spheres: usize) -> Self {
+    /// Builds the incidence of a sorted key list over the spheres split into chunks at
+    /// `chunk_bounds` (the first sphere of each chunk, then the sphere count).
+    pub fn build(keys: &[u64], chunk_bounds: &[usize]) -> Self {
+        let spheres = chunk_bounds.last().copied().unwrap_or(0);
+        // The first sphere of each sphere's chunk.
+        let mut chunk_start = vec![0u32; spheres];
+        for w in chunk_bounds.windows(2) {
+            chunk_start[w[0]..w[1]].fill(w[0] as u32);
+        }
+        let crosses = |i: u32, j: u32| i < chunk_start[j as usize];
         let mut i_start = vec![0u32; spheres + 1];
         let mut j_start = vec![0u32; spheres + 1];
+        let mut crossing = 0;
         for &key in keys {
             let (i, j) = split_key(key);
             i_start[i as usize + 1] += 1;
-            j_start[j as usize + 1] += 1;
+            if crosses(i, j) {
+                j_start[j as usize + 1] += 1;
+                crossing += 1;
+            }
         }
         for s in 0..spheres {
             i_start[s + 1] += i_start[s];
             j_start[s + 1] += j_start[s];
         }
         let mut fill = j_start.clone();
-        let mut j_list = vec![0u32; keys.len()];
+        let mut j_list = vec![0u32; crossing];
         for (c, &key) in keys.iter().enumerate() {
-            let (_, j) = split_key(key);
-            j_list[fill[j as usize] as usize] = c as u32;
-            fill[j as usize] += 1;
+            let (i, j) = split_key(key);
+            if crosses(i, j) {
+                j_list[fill[j as usize] as usize] = c as u32;
+                fill[j as usize] += 1;
+            }
         }
         Self { i_start, j_start, j_list }
     }
@@ -308,10 +324,16 @@ mod tests {
     }
 
     #[test]
-    fn incidence_lists_every_contact_of_a_sphere() {
-        let keys = [pair_key(0, 1), pair_key(0, 2), pair_key(1, 2)];
-        let inc = Incidence::build(&keys, 3);
-        assert_eq!(inc.i_start, vec![0, 2, 3, 3]);
+    fn incidence_lists_every_contact_of_a_sphere_and_the_j_sides_across_chunks() {
+        let keys = [pair_key(0, 1), pair_key(0, 2), pair_key(1, 2), pair_key(2, 3)];
+        // One chunk: no j side to gather.
+        let inc = Incidence::build(&keys, &[0, 4]);
+        assert_eq!(inc.i_start, vec![0, 2, 3, 4, 4]);
+        assert!(inc.j_list.is_empty());
+        // Chunks {0, 1} and {2, 3}: the pairs (0, 2) and (1, 2) cross, (0, 1) and (2, 3) do not.
+        let inc = Incidence::build(&keys, &[0, 2, 4]);
+        assert_eq!(inc.j_start, vec![0, 0, 0, 2, 2]);
         assert_eq!(&inc.j_list[inc.j_start[2] as usize..inc.j_start[3] as usize], &[1, 2]);
+        assert_eq!(inc.j_list.len(), 2);
     }
 }

@@ -14,9 +14,23 @@ use crate::neighbour::{self, GridSphere, Incidence, split_key};
 use crate::rotation::{angular_velocity as omega_from, free_rotation};
 use crate::template::ParticleTemplate;
 
-/// Bodies handled per parallel task. Fixed, so that wall-contact buffers are laid out the same on
-/// any number of threads.
-pub(crate) const BODY_CHUNK: usize = 256;
+/// The body bounds of chunks of at least `target` spheres ([`WorldConfig::chunk_spheres`]),
+/// made greedily from the first body (only the last chunk may hold fewer): the first body of
+/// each chunk, then the body count. Greedy from the start, so that appending bodies never moves
+/// an existing boundary.
+pub(crate) fn chunk_bounds(bodies: &[BodyStatic], target: usize) -> Vec<usize> {
+    let mut bounds = Vec::new();
+    let mut spheres = 0;
+    for (k, b) in bodies.iter().enumerate() {
+        if k == 0 || spheres >= target {
+            bounds.push(k);
+            spheres = 0;
+        }
+        spheres += b.sphere_count as usize;
+    }
+    bounds.push(bodies.len());
+    bounds
+}
 
 /// Settings of a world.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,10 +63,25 @@ pub struct WorldConfig {
     /// it changes their storage order (see [`World::body`]), never their ids.
     #[serde(default = "default_sort_interval")]
     pub sort_interval: u64,
+    /// Spheres per parallel task: the bodies are cut, in storage order, into chunks that close
+    /// once they hold at least this many (default 1024). The chunks depend on the bodies only,
+    /// never on the number of threads, so every sum is made in the same order on any number of
+    /// threads; but a different value sums in a different order (results change by round-off).
+    /// A pair within one chunk has both its sides added by that chunk's force pass; one across
+    /// chunks leaves its j side for the summation to gather. Larger chunks gather less (on the
+    /// settled sphere deck of 16 482 spheres the summation took 0.54–0.71 s per 3000 steps with
+    /// 1024 to 4096 spheres per chunk, 1.0–1.2 s with chunks of 256), smaller ones share the work
+    /// better between threads.
+    #[serde(default = "default_chunk_spheres")]
+    pub chunk_spheres: usize,
 }
 
 fn default_sort_interval() -> u64 {
     16
+}
+
+fn default_chunk_spheres() -> usize {
+    1024
 }
 
 impl Default for WorldConfig {
@@ -71,6 +100,7 @@ impl Default for WorldConfig {
             energy_check_interval: 1000,
             energy_jump_fraction: 0.2,
             sort_interval: default_sort_interval(),
+            chunk_spheres: default_chunk_spheres(),
         }
     }
 }
@@ -302,6 +332,8 @@ pub struct World<L: ContactLaw> {
     pub(crate) sphere_sums: Vec<(Vector3<f64>, Vector3<f64>)>,
     pub(crate) touching: usize,
     pub(crate) incidence: Incidence,
+    /// The body bounds of the chunks ([`chunk_bounds`]).
+    pub(crate) chunks: Vec<usize>,
     pub(crate) wall_entries: Vec<Vec<WallEntry<L::History>>>,
     /// Last step's wall-contact buffers, reused so that the step allocates nothing.
     pub(crate) wall_spare: Vec<Vec<WallEntry<L::History>>>,
@@ -558,6 +590,7 @@ impl<L: ContactLaw> World<L> {
             sphere_sums: Vec::new(),
             touching: 0,
             incidence: Incidence::default(),
+            chunks: vec![0],
             wall_entries: Vec::new(),
             wall_spare: Vec::new(),
             needs_rebuild: true,
@@ -725,8 +758,9 @@ impl<L: ContactLaw> World<L> {
             body_energy(&self.bodies[body_index as usize], &dynamics, &self.config.gravity);
         self.dynamics.push(dynamics);
         self.needs_rebuild = true;
-        // Bodies are appended, so existing wall contacts stay in their body chunks.
-        self.wall_entries.resize_with(self.bodies.len().div_ceil(BODY_CHUNK), Vec::new);
+        // Bodies are appended, so existing chunks and their wall contacts stay as they are.
+        self.extend_chunks();
+        self.wall_entries.resize_with(self.chunks.len() - 1, Vec::new);
         Ok(id)
     }
 
@@ -753,23 +787,24 @@ impl<L: ContactLaw> World<L> {
             let bodies = &self.bodies;
             let spheres = &self.spheres;
             let refs = &self.reference_positions;
+            let chunks = &self.chunks;
             let pose_chunks = split_mut(&mut self.pose, &bounds);
             let motion_chunks = split_mut(&mut self.motion, &bounds);
-            self.dynamics
-                .par_chunks_mut(BODY_CHUNK)
+            split_mut(&mut self.dynamics, chunks)
+                .into_par_iter()
                 .zip(pose_chunks)
                 .zip(motion_chunks)
                 .enumerate()
                 .map(|(c, ((dynamics, pose), motion))| {
                     let range = bounds[c]..bounds[c + 1];
                     advance_chunk(
-                        &bodies[c * BODY_CHUNK..c * BODY_CHUNK + dynamics.len()],
+                        &bodies[chunks[c]..chunks[c + 1]],
                         dynamics,
                         &spheres[range.clone()],
                         pose,
                         motion,
                         &refs[range],
-                        c * BODY_CHUNK,
+                        chunks[c],
                         dt,
                         &domain,
                         sink,
@@ -839,19 +874,56 @@ impl<L: ContactLaw> World<L> {
         Ok(())
     }
 
+    /// Puts the body just appended into the chunks as [`chunk_bounds`] would.
+    fn extend_chunks(&mut self) {
+        let k = self.bodies.len() - 1;
+        let end = self.chunks.len() - 1;
+        if end == 0 {
+            self.chunks = vec![0, 1];
+            return;
+        }
+        let start = self.chunks[end - 1];
+        let held = (self.bodies[k].first_sphere - self.bodies[start].first_sphere) as usize;
+        if held >= self.config.chunk_spheres {
+            self.chunks[end] = k;
+            self.chunks.push(k + 1);
+        } else {
+            self.chunks[end] = k + 1;
+        }
+    }
+
     /// First sphere of every body chunk, and the sphere count at the end.
-    fn chunk_sphere_bounds(&self) -> Vec<usize> {
+    pub(crate) fn chunk_sphere_bounds(&self) -> Vec<usize> {
+        let starts = &self.chunks[..self.chunks.len() - 1];
         let mut bounds: Vec<usize> =
-            self.bodies.iter().step_by(BODY_CHUNK).map(|b| b.first_sphere as usize).collect();
+            starts.iter().map(|&b| self.bodies[b].first_sphere as usize).collect();
         bounds.push(self.spheres.len());
         bounds
+    }
+
+    /// Groups wall contacts (in sphere order) by the chunk of their sphere's body.
+    pub(crate) fn group_wall_entries(
+        &self,
+        entries: Vec<WallEntry<L::History>>,
+    ) -> Vec<Vec<WallEntry<L::History>>> {
+        let mut grouped: Vec<Vec<WallEntry<L::History>>> = vec![Vec::new(); self.chunks.len() - 1];
+        let mut chunk = 0;
+        for e in entries {
+            let body = self.spheres[e.sphere as usize].body as usize;
+            // Entries come in sphere order, hence in body and chunk order.
+            while body >= self.chunks[chunk + 1] {
+                chunk += 1;
+            }
+            grouped[chunk].push(e);
+        }
+        grouped
     }
 
     /// Contact forces of every pair (i side summed into `sphere_sums`, j side into
     /// `contact_forces`) and every sphere–wall contact. Returns the work done by moving walls
     /// on the particles over this step (J).
     fn compute_forces(&mut self, bounds: &[usize]) -> f64 {
-        let chunks = self.bodies.len().div_ceil(BODY_CHUNK);
+        let chunks = self.chunks.len() - 1;
         self.wall_entries.resize_with(chunks, Vec::new);
         self.wall_spare.resize_with(chunks, Vec::new);
         self.contact_forces.resize(self.keys.len(), JSide::ZERO);
@@ -909,9 +981,10 @@ impl<L: ContactLaw> World<L> {
         let gravity = self.config.gravity;
         let damping = self.config.global_damping;
         let half = 0.5 * self.dt;
-        self.dynamics.par_chunks_mut(BODY_CHUNK).enumerate().for_each(|(c, chunk)| {
+        let chunks = &self.chunks;
+        split_mut(&mut self.dynamics, chunks).into_par_iter().enumerate().for_each(|(c, chunk)| {
             finish_chunk(
-                &bodies[c * BODY_CHUNK..c * BODY_CHUNK + chunk.len()],
+                &bodies[chunks[c]..chunks[c + 1]],
                 chunk,
                 pose,
                 sums,
@@ -940,7 +1013,7 @@ impl<L: ContactLaw> World<L> {
         let keys = neighbour::find_pairs(&grid, margin);
         self.histories = neighbour::merge_histories(&self.keys, &self.histories, &keys);
         self.keys = keys;
-        self.incidence = Incidence::build(&self.keys, self.pose.len());
+        self.incidence = Incidence::build(&self.keys, &self.chunk_sphere_bounds());
         self.clear_j_sides();
         // Wall candidates: every wall with a feature within radius + margin.
         let walls = &self.walls;
@@ -1118,15 +1191,10 @@ impl<L: ContactLaw> World<L> {
         self.wall_masks = masks;
         self.keys = keys;
         self.histories = histories;
-        self.incidence = Incidence::build(&self.keys, self.pose.len());
+        self.chunks = chunk_bounds(&self.bodies, self.config.chunk_spheres);
+        self.incidence = Incidence::build(&self.keys, &self.chunk_sphere_bounds());
         self.clear_j_sides();
-        let chunks = self.bodies.len().div_ceil(BODY_CHUNK);
-        let mut grouped: Vec<Vec<WallEntry<L::History>>> = vec![Vec::new(); chunks];
-        for e in entries {
-            let body = self.spheres[e.sphere as usize].body as usize;
-            grouped[body / BODY_CHUNK].push(e);
-        }
-        self.wall_entries = grouped;
+        self.wall_entries = self.group_wall_entries(entries);
     }
 
     fn check_energy(&mut self) -> Result<(), EngineError> {
@@ -1426,6 +1494,9 @@ fn check_config(c: &WorldConfig) -> Result<(), EngineError> {
     }
     if !(c.skin.is_finite() && c.skin > 0.0) {
         return Err(EngineError::invalid("skin", format!("{} must be positive", c.skin)));
+    }
+    if c.chunk_spheres == 0 {
+        return Err(EngineError::invalid("chunk_spheres", "0: a chunk must hold spheres"));
     }
     if !(c.global_damping.is_finite() && c.global_damping >= 0.0) {
         return Err(EngineError::invalid(
@@ -1747,10 +1818,18 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
     let mut lane_histories = std::array::from_fn(|k| histories[full.slot[k]]);
     let forces = inputs.law.force_lanes(pairs, &kinematics, &mut lane_histories).to_array();
     for (k, f) in forces.iter().enumerate().take(group.len) {
-        let (c, sum) = (group.slot[k], &mut sums[group.i[k] - first_sphere]);
+        let c = group.slot[k];
+        let sum = &mut sums[group.i[k] - first_sphere];
         sum.0 += f.force;
         sum.1 += f.torque_i;
-        jsides[c] = JSide { force: f.force, torque: f.torque_j };
+        // Sphere j in this chunk takes its side here; one in a later chunk, whose sums this
+        // pass does not own, finds it stored with the pair (`Incidence::j_list`).
+        if let Some(sum) = sums.get_mut(group.j[k] - first_sphere) {
+            sum.0 -= f.force;
+            sum.1 += f.torque_j;
+        } else {
+            jsides[c] = JSide { force: f.force, torque: f.torque_j };
+        }
         active[c] = true;
         histories[c] = lane_histories[k];
     }
@@ -1777,9 +1856,10 @@ fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
     let mut touching = 0;
     let mut group = LaneGroup::default();
     let mut waiting = 0;
+    // Zeroed up front: a sphere's sum receives j sides before its own pairs come.
+    sums.fill((Vector3::zeros(), Vector3::zeros()));
     for i in spheres {
         let pa = &inputs.pose[i];
-        sums[i - first_sphere] = (Vector3::zeros(), Vector3::zeros());
         let contacts = inputs.i_start[i] as usize..inputs.i_start[i + 1] as usize;
         for (c, &key) in (contacts.start - pair0..).zip(&inputs.keys[contacts]) {
             let j = split_key(key).1 as usize;
@@ -2091,6 +2171,8 @@ mod tests {
             skin: 0.0005,
             domain: Domain { min: Vector3::repeat(-0.1), max: Vector3::repeat(0.1) },
             sort_interval,
+            // Three chunks of 256 bodies (and spheres, without doublets).
+            chunk_spheres: 256,
             ..WorldConfig::default()
         };
         let mut world = World::new(
