@@ -14,6 +14,13 @@ use crate::neighbour::{self, GridSphere, Incidence, split_key};
 use crate::rotation::{angular_velocity as omega_from, free_rotation};
 use crate::template::ParticleTemplate;
 
+/// Bodies per parallel task of the two per-body passes (the kicks, drift and summation). Any split
+/// gives the same bits there, since every body is advanced on its own and the passes' reductions
+/// (the largest displacement, the first bad body) do not depend on order; so these tasks are
+/// smaller than the force pass's chunks, and two threads share them more evenly (20 000 bodies
+/// make 79 tasks, against 20 chunks).
+const BODY_TASK: usize = 256;
+
 /// The body bounds of chunks of at least `target` spheres ([`WorldConfig::chunk_spheres`]),
 /// made greedily from the first body (only the last chunk may hold fewer): the first body of
 /// each chunk, then the body count. Greedy from the start, so that appending bodies never moves
@@ -781,30 +788,36 @@ impl<L: ContactLaw> World<L> {
             *slot += (now - clock).as_secs_f64();
             clock = now;
         };
-        // 1–2. Half kick, drift, health check and sphere placement, one pass per body chunk.
+        // 1–2. Half kick, drift, health check and sphere placement, one pass per body task.
         let bounds = self.chunk_sphere_bounds();
         let (bad, max_disp2) = {
             let bodies = &self.bodies;
             let spheres = &self.spheres;
             let refs = &self.reference_positions;
-            let chunks = &self.chunks;
-            let pose_chunks = split_mut(&mut self.pose, &bounds);
-            let motion_chunks = split_mut(&mut self.motion, &bounds);
-            split_mut(&mut self.dynamics, chunks)
-                .into_par_iter()
-                .zip(pose_chunks)
-                .zip(motion_chunks)
+            let task_spheres: Vec<usize> = bodies
+                .iter()
+                .step_by(BODY_TASK)
+                .map(|b| b.first_sphere as usize)
+                .chain([spheres.len()])
+                .collect();
+            let pose_tasks = split_mut(&mut self.pose, &task_spheres);
+            let motion_tasks = split_mut(&mut self.motion, &task_spheres);
+            self.dynamics
+                .par_chunks_mut(BODY_TASK)
+                .zip(pose_tasks)
+                .zip(motion_tasks)
                 .enumerate()
-                .map(|(c, ((dynamics, pose), motion))| {
-                    let range = bounds[c]..bounds[c + 1];
+                .map(|(t, ((dynamics, pose), motion))| {
+                    let range = task_spheres[t]..task_spheres[t + 1];
+                    let first = t * BODY_TASK;
                     advance_chunk(
-                        &bodies[chunks[c]..chunks[c + 1]],
+                        &bodies[first..first + dynamics.len()],
                         dynamics,
                         &spheres[range.clone()],
                         pose,
                         motion,
                         &refs[range],
-                        chunks[c],
+                        first,
                         dt,
                         &domain,
                         sink,
@@ -919,8 +932,9 @@ impl<L: ContactLaw> World<L> {
         grouped
     }
 
-    /// Contact forces of every pair (i side summed into `sphere_sums`, j side into
-    /// `contact_forces`) and every sphere–wall contact. Returns the work done by moving walls
+    /// Contact forces of every pair (i side summed into `sphere_sums`; the j side too when
+    /// sphere j is in the same chunk, into `contact_forces` when it is not) and every
+    /// sphere–wall contact. Returns the work done by moving walls
     /// on the particles over this step (J).
     fn compute_forces(&mut self, bounds: &[usize]) -> f64 {
         let chunks = self.chunks.len() - 1;
@@ -981,10 +995,9 @@ impl<L: ContactLaw> World<L> {
         let gravity = self.config.gravity;
         let damping = self.config.global_damping;
         let half = 0.5 * self.dt;
-        let chunks = &self.chunks;
-        split_mut(&mut self.dynamics, chunks).into_par_iter().enumerate().for_each(|(c, chunk)| {
+        self.dynamics.par_chunks_mut(BODY_TASK).enumerate().for_each(|(t, chunk)| {
             finish_chunk(
-                &bodies[chunks[c]..chunks[c + 1]],
+                &bodies[t * BODY_TASK..t * BODY_TASK + chunk.len()],
                 chunk,
                 pose,
                 sums,
@@ -1837,12 +1850,12 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
 }
 
 /// Sphere–sphere forces of the pairs whose sphere *i* is in `spheres`, in key order: the i side
-/// summed into `sums` (one entry per sphere of the chunk), the j side stored per pair. Returns
-/// the number of touching pairs.
+/// summed into `sums` (one entry per sphere of the chunk), the j side too when sphere j is in
+/// the chunk, and stored with the pair when it is not. Returns the number of touching pairs.
 ///
 /// The pairs within reach are evaluated [`LANES`] at a time ([`ContactLaw::force_lanes`]), across
-/// spheres *i*; each result is then added to its sphere's sum in key order, as one at a time
-/// would, so the sums keep their bits.
+/// spheres *i*; each result is then added to the sums in key order, as one at a time would, so
+/// the sums do not depend on how the pairs fell into groups.
 #[inline(always)]
 fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
     arch: A,
