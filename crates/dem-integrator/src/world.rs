@@ -26,17 +26,28 @@ const BODY_TASK: usize = 256;
 /// each chunk, then the body count. Greedy from the start, so that appending bodies never moves
 /// an existing boundary.
 pub(crate) fn chunk_bounds(bodies: &[BodyStatic], target: usize) -> Vec<usize> {
-    let mut bounds = Vec::new();
-    let mut spheres = 0;
-    for (k, b) in bodies.iter().enumerate() {
-        if k == 0 || spheres >= target {
-            bounds.push(k);
-            spheres = 0;
-        }
-        spheres += b.sphere_count as usize;
+    let mut bounds = vec![0];
+    for k in 1..=bodies.len() {
+        append_to_chunks(&mut bounds, &bodies[..k], target);
     }
-    bounds.push(bodies.len());
     bounds
+}
+
+/// Puts the last of `bodies` into `chunks`, the chunk bounds of the others: into the last
+/// chunk, or into a new one if the last holds `target` spheres already (a body's spheres are
+/// contiguous, so the count is a difference of first spheres).
+fn append_to_chunks(chunks: &mut Vec<usize>, bodies: &[BodyStatic], target: usize) {
+    let k = bodies.len() - 1;
+    let end = chunks.len() - 1;
+    let full = end == 0 || {
+        let start = chunks[end - 1];
+        (bodies[k].first_sphere - bodies[start].first_sphere) as usize >= target
+    };
+    if full {
+        chunks.push(k + 1);
+    } else {
+        chunks[end] = k + 1;
+    }
 }
 
 /// Settings of a world.
@@ -766,7 +777,7 @@ impl<L: ContactLaw> World<L> {
         self.dynamics.push(dynamics);
         self.needs_rebuild = true;
         // Bodies are appended, so existing chunks and their wall contacts stay as they are.
-        self.extend_chunks();
+        append_to_chunks(&mut self.chunks, &self.bodies, self.config.chunk_spheres);
         self.wall_entries.resize_with(self.chunks.len() - 1, Vec::new);
         Ok(id)
     }
@@ -789,7 +800,6 @@ impl<L: ContactLaw> World<L> {
             clock = now;
         };
         // 1–2. Half kick, drift, health check and sphere placement, one pass per body task.
-        let bounds = self.chunk_sphere_bounds();
         let (bad, max_disp2) = {
             let bodies = &self.bodies;
             let spheres = &self.spheres;
@@ -844,21 +854,13 @@ impl<L: ContactLaw> World<L> {
             max_wall_disp2 = max_wall_disp2.max((w.offset - w.offset_at_build).norm_squared());
         }
         let half_skin2 = 0.25 * self.config.skin * self.config.skin;
-        // A rebuild may sort the bodies; when their sphere counts differ, that moves the first
-        // sphere of every chunk, and the force pass must split the spheres as the bodies now lie
-        // (with the old bounds a sphere near a chunk border would miss its wall contacts, which
-        // are grouped by the new chunks).
-        let bounds = if self.needs_rebuild || max_disp2 > half_skin2 || max_wall_disp2 > half_skin2
-        {
+        if self.needs_rebuild || max_disp2 > half_skin2 || max_wall_disp2 > half_skin2 {
             self.rebuild();
-            self.chunk_sphere_bounds()
-        } else {
-            bounds
-        };
+        }
         lap(&mut self.timings.neighbours);
 
         // 4. Forces: pairs (summed on sphere i at once) and walls, one pass per chunk.
-        let wall_work = self.compute_forces(&bounds);
+        let wall_work = self.compute_forces();
         self.energy_brought_in += wall_work;
         lap(&mut self.timings.forces);
 
@@ -885,24 +887,6 @@ impl<L: ContactLaw> World<L> {
             self.step()?;
         }
         Ok(())
-    }
-
-    /// Puts the body just appended into the chunks as [`chunk_bounds`] would.
-    fn extend_chunks(&mut self) {
-        let k = self.bodies.len() - 1;
-        let end = self.chunks.len() - 1;
-        if end == 0 {
-            self.chunks = vec![0, 1];
-            return;
-        }
-        let start = self.chunks[end - 1];
-        let held = (self.bodies[k].first_sphere - self.bodies[start].first_sphere) as usize;
-        if held >= self.config.chunk_spheres {
-            self.chunks[end] = k;
-            self.chunks.push(k + 1);
-        } else {
-            self.chunks[end] = k + 1;
-        }
     }
 
     /// First sphere of every body chunk, and the sphere count at the end.
@@ -936,7 +920,12 @@ impl<L: ContactLaw> World<L> {
     /// sphere j is in the same chunk, into `contact_forces` when it is not) and every
     /// sphere–wall contact. Returns the work done by moving walls
     /// on the particles over this step (J).
-    fn compute_forces(&mut self, bounds: &[usize]) -> f64 {
+    ///
+    /// The chunks' sphere ranges are taken here, after any rebuild: a rebuild may sort bodies of
+    /// different sphere counts and so move them, and the wall contacts are grouped by the new
+    /// chunks (revision 3 took them before the rebuild; VALIDATION E22).
+    fn compute_forces(&mut self) -> f64 {
+        let bounds = &self.chunk_sphere_bounds();
         let chunks = self.chunks.len() - 1;
         self.wall_entries.resize_with(chunks, Vec::new);
         self.wall_spare.resize_with(chunks, Vec::new);
@@ -2154,7 +2143,7 @@ mod tests {
 
     /// 640 spheres of two sizes on a jittered lattice in a 40 mm box, moving at random: contacts
     /// (sphere–sphere and sphere–wall, with tangential and rolling springs) within a few steps,
-    /// three body chunks. With `doublets`, every second body is a clump of two small spheres
+    /// chunks of 256 spheres (three without doublets). With `doublets`, every second body is a clump of two small spheres
     /// instead of one small sphere, so that bodies have different sphere counts and a spatial
     /// sort moves the chunks' sphere boundaries.
     fn packed_world_of(sort_interval: u64, doublets: bool) -> World<Law> {
@@ -2184,7 +2173,6 @@ mod tests {
             skin: 0.0005,
             domain: Domain { min: Vector3::repeat(-0.1), max: Vector3::repeat(0.1) },
             sort_interval,
-            // Three chunks of 256 bodies (and spheres, without doublets).
             chunk_spheres: 256,
             ..WorldConfig::default()
         };
