@@ -16,6 +16,11 @@
 //!    sphere index; see [`neighbour`]), with gravity and the optional global damping, and the
 //!    second half kick completes the step.
 //!
+//! Within [`World::run`], step 5 of one step and steps 1–2 of the next are one pass over the
+//! bodies (each body's operations in the same order, so the same bits as [`World::step`] after
+//! [`World::step`]); a step that ends with a removal below the sink or an energy check, and the
+//! run's last step, are finished on their own.
+//!
 //! Contact forces use the half-step velocities, as LIGGGHTS' `nve/sphere` and `multisphere` do.
 //! No floating-point sum depends on how rayon splits work, so a run is bit-identical on any
 //! number of threads.

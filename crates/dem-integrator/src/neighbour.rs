@@ -219,19 +219,32 @@ pub fn merge_histories<H: Copy + Default>(old_keys: &[u64], old: &[H], new_keys:
 }
 
 /// For each sphere, where its contacts are: as sphere *i*, the contiguous range
-/// `i_start[s]..i_start[s + 1]` of the sorted list; as sphere *j*, the contact indices
-/// `j_list[j_start[s]..j_start[s + 1]]`, ascending.
+/// `i_start[s]..i_start[s + 1]` of the sorted list; as sphere *j*, only for the pairs that cross
+/// a chunk border, the entries `j_list[j_start[s]..j_start[s + 1]]`, ascending.
+///
+/// The j sides of crossing pairs are stored compactly, in key order: `cross_slot` gives each
+/// pair's place there, and `cross_start[s]` the place of sphere `s`'s first crossing pair as
+/// sphere *i*, so that a chunk's crossing pairs are one contiguous range
+/// (`cross_start[first]..cross_start[end]`), which its force pass alone writes.
 #[derive(Clone, Debug, Default)]
 pub struct Incidence {
     /// Start of each sphere's contacts as sphere *i* (length spheres + 1).
     pub i_start: Vec<u32>,
     /// Start of each sphere's entries in `j_list` (length spheres + 1).
     pub j_start: Vec<u32>,
-    /// Grouped by sphere *j*, the contacts whose sphere *i* lies in an earlier chunk: the j
-    /// sides that the summation must gather. A pair within one chunk needs no entry, since
-    /// its chunk's pass adds both sides itself.
+    /// Grouped by sphere *j*, the places (in the compact j-side store) of the contacts whose
+    /// sphere *i* lies in an earlier chunk: the j sides that the summation must gather. A pair
+    /// within one chunk needs no entry, since its chunk's pass adds both sides itself.
     pub j_list: Vec<u32>,
+    /// Each pair's place in the compact j-side store, or [`NOT_CROSSING`].
+    pub cross_slot: Vec<u32>,
+    /// The number of crossing pairs whose sphere *i* comes before each sphere (length
+    /// spheres + 1).
+    pub cross_start: Vec<u32>,
 }
+
+/// The [`Incidence::cross_slot`] of a pair within one chunk.
+pub const NOT_CROSSING: u32 = u32::MAX;
 
 impl Incidence {
     /// Builds the incidence of a sorted key list over the spheres split into chunks at
@@ -246,29 +259,36 @@ impl Incidence {
         let crosses = |i: u32, j: u32| i < chunk_start[j as usize];
         let mut i_start = vec![0u32; spheres + 1];
         let mut j_start = vec![0u32; spheres + 1];
-        let mut crossing = 0;
+        let mut cross_start = vec![0u32; spheres + 1];
+        let mut cross_slot = Vec::with_capacity(keys.len());
+        let mut crossing = 0u32;
         for &key in keys {
             let (i, j) = split_key(key);
             i_start[i as usize + 1] += 1;
             if crosses(i, j) {
                 j_start[j as usize + 1] += 1;
+                cross_start[i as usize + 1] += 1;
+                cross_slot.push(crossing);
                 crossing += 1;
+            } else {
+                cross_slot.push(NOT_CROSSING);
             }
         }
         for s in 0..spheres {
             i_start[s + 1] += i_start[s];
             j_start[s + 1] += j_start[s];
+            cross_start[s + 1] += cross_start[s];
         }
         let mut fill = j_start.clone();
-        let mut j_list = vec![0u32; crossing];
-        for (c, &key) in keys.iter().enumerate() {
-            let (i, j) = split_key(key);
-            if crosses(i, j) {
-                j_list[fill[j as usize] as usize] = c as u32;
-                fill[j as usize] += 1;
+        let mut j_list = vec![0u32; crossing as usize];
+        for (&key, &slot) in keys.iter().zip(&cross_slot) {
+            if slot != NOT_CROSSING {
+                let j = split_key(key).1 as usize;
+                j_list[fill[j] as usize] = slot;
+                fill[j] += 1;
             }
         }
-        Self { i_start, j_start, j_list }
+        Self { i_start, j_start, j_list, cross_slot, cross_start }
     }
 }
 
@@ -333,7 +353,9 @@ mod tests {
         // Chunks {0, 1} and {2, 3}: the pairs (0, 2) and (1, 2) cross, (0, 1) and (2, 3) do not.
         let inc = Incidence::build(&keys, &[0, 2, 4]);
         assert_eq!(inc.j_start, vec![0, 0, 0, 2, 2]);
-        assert_eq!(&inc.j_list[inc.j_start[2] as usize..inc.j_start[3] as usize], &[1, 2]);
+        assert_eq!(inc.cross_slot, vec![NOT_CROSSING, 0, 1, NOT_CROSSING]);
+        assert_eq!(inc.cross_start, vec![0, 1, 2, 2, 2]);
+        assert_eq!(&inc.j_list[inc.j_start[2] as usize..inc.j_start[3] as usize], &[0, 1]);
         assert_eq!(inc.j_list.len(), 2);
     }
 }

@@ -355,6 +355,9 @@ pub struct World<L: ContactLaw> {
     pub(crate) wall_entries: Vec<Vec<WallEntry<L::History>>>,
     /// Last step's wall-contact buffers, reused so that the step allocates nothing.
     pub(crate) wall_spare: Vec<Vec<WallEntry<L::History>>>,
+    /// Each chunk's pairs found near this step, a scratch buffer kept so that the step
+    /// allocates nothing.
+    pub(crate) near_scratch: Vec<Vec<NearPair>>,
     pub(crate) needs_rebuild: bool,
     pub(crate) time: f64,
     pub(crate) step: u64,
@@ -371,13 +374,16 @@ pub struct World<L: ContactLaw> {
 /// the state: a resumed run starts from zero).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct PhaseTimings {
-    /// First half kick, drift, NaN and domain checks, placing spheres from body poses.
+    /// First half kick, drift, NaN and domain checks, placing spheres from body poses, where
+    /// made on their own: inside [`World::run`], most steps make these in one pass with the
+    /// previous step's second half kick, counted in `sum_and_kick`.
     pub integrate: f64,
     /// Neighbour-list rebuilds.
     pub neighbours: f64,
     /// Sphere–sphere and sphere–wall forces (with the i-side sums).
     pub forces: f64,
-    /// Summation onto bodies and the second half kick.
+    /// Summation onto bodies and the second half kick (and, inside [`World::run`], mostly the
+    /// next step's first half kick and drift too).
     pub sum_and_kick: f64,
 }
 
@@ -611,6 +617,7 @@ impl<L: ContactLaw> World<L> {
             chunks: vec![0],
             wall_entries: Vec::new(),
             wall_spare: Vec::new(),
+            near_scratch: Vec::new(),
             needs_rebuild: true,
             time: 0.0,
             step: 0,
@@ -789,56 +796,65 @@ impl<L: ContactLaw> World<L> {
     /// domain, or the energy jumps; the state is then that of the failed step (keep a clone or a
     /// checkpoint to have the last good one).
     pub fn step(&mut self) -> Result<(), EngineError> {
-        let dt = self.dt;
-        let domain = self.config.domain;
-        let sink = self.config.sink_below.unwrap_or(f64::NEG_INFINITY);
+        self.run(1)
+    }
 
+    /// Advances by `steps` steps, stopping at the first error.
+    ///
+    /// The same bits as `steps` calls of [`World::step`], but faster: between two steps inside
+    /// the run, the second half kick of one and the first half kick and drift of the next are
+    /// made in one pass over the bodies (each body's arithmetic in the same order as two passes
+    /// would make it), which reads and writes the per-body state once instead of twice. A step
+    /// that ends with a removal below the sink or an energy check is finished on its own first,
+    /// since those look at the finished state; so is the run's last step, so that the world
+    /// between calls is always at the end of a step.
+    ///
+    /// # Errors
+    /// As [`World::step`].
+    pub fn run(&mut self, steps: u64) -> Result<(), EngineError> {
+        if steps == 0 {
+            return Ok(());
+        }
         let mut clock = std::time::Instant::now();
-        let mut lap = |slot: &mut f64| {
-            let now = std::time::Instant::now();
-            *slot += (now - clock).as_secs_f64();
-            clock = now;
-        };
-        // 1–2. Half kick, drift, health check and sphere placement, one pass per body task.
-        let (bad, max_disp2) = {
-            let bodies = &self.bodies;
-            let spheres = &self.spheres;
-            let refs = &self.reference_positions;
-            let task_spheres: Vec<usize> = bodies
-                .iter()
-                .step_by(BODY_TASK)
-                .map(|b| b.first_sphere as usize)
-                .chain([spheres.len()])
-                .collect();
-            let pose_tasks = split_mut(&mut self.pose, &task_spheres);
-            let motion_tasks = split_mut(&mut self.motion, &task_spheres);
-            self.dynamics
-                .par_chunks_mut(BODY_TASK)
-                .zip(pose_tasks)
-                .zip(motion_tasks)
-                .enumerate()
-                .map(|(t, ((dynamics, pose), motion))| {
-                    let range = task_spheres[t]..task_spheres[t + 1];
-                    let first = t * BODY_TASK;
-                    advance_chunk(
-                        &bodies[first..first + dynamics.len()],
-                        dynamics,
-                        &spheres[range.clone()],
-                        pose,
-                        motion,
-                        &refs[range],
-                        first,
-                        dt,
-                        &domain,
-                        sink,
-                    )
-                })
-                .reduce(|| (None, 0.0), |a, b| (min_bad(a.0, b.0), a.1.max(b.1)))
-        };
+        let mut advanced = self.advance_pass();
+        lap(&mut clock, &mut self.timings.integrate);
+        for k in 0..steps {
+            self.forces_of_step(advanced, &mut clock)?;
+            let last = k + 1 == steps;
+            let energy_due = self.config.energy_check_interval > 0
+                && (self.step).is_multiple_of(self.config.energy_check_interval);
+            if !last && !advanced.sunk && !energy_due {
+                advanced = self.finish_and_advance_pass();
+                lap(&mut clock, &mut self.timings.sum_and_kick);
+                continue;
+            }
+            self.finish_pass();
+            lap(&mut clock, &mut self.timings.sum_and_kick);
+            if self.config.sink_below.is_some() {
+                self.remove_sunk();
+            }
+            if energy_due {
+                self.check_energy()?;
+            }
+            if !last {
+                advanced = self.advance_pass();
+                lap(&mut clock, &mut self.timings.integrate);
+            }
+        }
+        Ok(())
+    }
+
+    /// The rest of a step after its first half kick and drift (`advanced`): the health check,
+    /// the walls' motion, a neighbour rebuild when due, and the contact forces.
+    fn forces_of_step(
+        &mut self,
+        advanced: Advanced,
+        clock: &mut std::time::Instant,
+    ) -> Result<(), EngineError> {
+        let dt = self.dt;
         self.time += dt;
         self.step += 1;
-        lap(&mut self.timings.integrate);
-        if let Some((k, not_finite)) = bad {
+        if let Some((k, not_finite)) = advanced.bad {
             let body = self.bodies[k].id;
             let kind = if not_finite {
                 BlowUp::NotFinite { body }
@@ -854,39 +870,85 @@ impl<L: ContactLaw> World<L> {
             max_wall_disp2 = max_wall_disp2.max((w.offset - w.offset_at_build).norm_squared());
         }
         let half_skin2 = 0.25 * self.config.skin * self.config.skin;
-        if self.needs_rebuild || max_disp2 > half_skin2 || max_wall_disp2 > half_skin2 {
+        if self.needs_rebuild || advanced.max_disp2 > half_skin2 || max_wall_disp2 > half_skin2 {
             self.rebuild();
         }
-        lap(&mut self.timings.neighbours);
+        lap(clock, &mut self.timings.neighbours);
 
         // 4. Forces: pairs (summed on sphere i at once) and walls, one pass per chunk.
         let wall_work = self.compute_forces();
         self.energy_brought_in += wall_work;
-        lap(&mut self.timings.forces);
-
-        // 5. The j sides, bodies and the second half kick.
-        self.finish_step();
-        lap(&mut self.timings.sum_and_kick);
-
-        if self.config.sink_below.is_some() {
-            self.remove_sunk();
-        }
-        let interval = self.config.energy_check_interval;
-        if interval > 0 && self.step.is_multiple_of(interval) {
-            self.check_energy()?;
-        }
+        lap(clock, &mut self.timings.forces);
         Ok(())
     }
 
-    /// Advances by `steps` steps, stopping at the first error.
-    ///
-    /// # Errors
-    /// As [`World::step`].
-    pub fn run(&mut self, steps: u64) -> Result<(), EngineError> {
-        for _ in 0..steps {
-            self.step()?;
-        }
-        Ok(())
+    /// The first sphere of every body task, and the sphere count at the end.
+    fn task_sphere_bounds(&self) -> Vec<usize> {
+        self.bodies
+            .iter()
+            .step_by(BODY_TASK)
+            .map(|b| b.first_sphere as usize)
+            .chain([self.spheres.len()])
+            .collect()
+    }
+
+    /// 1–2. Half kick, drift, health check and sphere placement, one pass per body task.
+    fn advance_pass(&mut self) -> Advanced {
+        self.body_pass(false, true)
+    }
+
+    /// 5. The j sides, bodies and the second half kick, one pass per body task.
+    fn finish_pass(&mut self) {
+        self.body_pass(true, false);
+    }
+
+    /// Step 5 of one step and steps 1–2 of the next in one pass ([`World::run`]).
+    fn finish_and_advance_pass(&mut self) -> Advanced {
+        self.body_pass(true, true)
+    }
+
+    /// The per-body passes: the finish of a step (`finish`), the advance of the next
+    /// (`advance`), or both in turn for each body.
+    fn body_pass(&mut self, finish: bool, advance: bool) -> Advanced {
+        let task_spheres = self.task_sphere_bounds();
+        self.sphere_sums.resize(self.pose.len(), (Vector3::zeros(), Vector3::zeros()));
+        let pose_tasks = split_mut(&mut self.pose, &task_spheres);
+        let motion_tasks = split_mut(&mut self.motion, &task_spheres);
+        let sum_tasks = split_mut(&mut self.sphere_sums, &task_spheres);
+        let shared = BodyPassInputs {
+            spheres: &self.spheres,
+            refs: &self.reference_positions,
+            inc: &self.incidence,
+            jsides: &self.contact_forces,
+            gravity: self.config.gravity,
+            damping: self.config.global_damping,
+            dt: self.dt,
+            domain: self.config.domain,
+            sink: self.config.sink_below.unwrap_or(f64::NEG_INFINITY),
+            finish,
+            advance,
+        };
+        let bodies = &self.bodies;
+        self.dynamics
+            .par_chunks_mut(BODY_TASK)
+            .zip(pose_tasks)
+            .zip(motion_tasks)
+            .zip(sum_tasks)
+            .enumerate()
+            .map(|(t, (((dynamics, pose), motion), sums))| {
+                let first = t * BODY_TASK;
+                let task = BodyTask {
+                    first_body: first,
+                    first_sphere: task_spheres[t],
+                    bodies: &bodies[first..first + dynamics.len()],
+                    dynamics,
+                    pose,
+                    motion,
+                    sums,
+                };
+                body_chunk(&shared, task)
+            })
+            .reduce(|| Advanced::NOTHING, Advanced::merge)
     }
 
     /// First sphere of every body chunk, and the sphere count at the end.
@@ -929,7 +991,8 @@ impl<L: ContactLaw> World<L> {
         let chunks = self.chunks.len() - 1;
         self.wall_entries.resize_with(chunks, Vec::new);
         self.wall_spare.resize_with(chunks, Vec::new);
-        self.contact_forces.resize(self.keys.len(), JSide::ZERO);
+        self.near_scratch.resize_with(chunks, Vec::new);
+        self.contact_forces.resize(self.incidence.j_list.len(), JSide::ZERO);
         self.active.resize(self.keys.len(), false);
         self.sphere_sums.resize(self.pose.len(), (Vector3::zeros(), Vector3::zeros()));
         let shared = ForceInputs {
@@ -942,13 +1005,16 @@ impl<L: ContactLaw> World<L> {
             motion: &self.motion,
             keys: &self.keys,
             i_start: &self.incidence.i_start,
+            cross_slot: &self.incidence.cross_slot,
             masks: &self.wall_masks,
             walls: &self.walls,
         };
         let inc = &self.incidence;
         let pair_bounds: Vec<usize> = bounds.iter().map(|&s| inc.i_start[s] as usize).collect();
         let histories = split_mut(&mut self.histories, &pair_bounds);
-        let jsides = split_mut(&mut self.contact_forces, &pair_bounds);
+        let cross_bounds: Vec<usize> =
+            bounds.iter().map(|&s| inc.cross_start[s] as usize).collect();
+        let jsides = split_mut(&mut self.contact_forces, &cross_bounds);
         let active = split_mut(&mut self.active, &pair_bounds);
         let sums = split_mut(&mut self.sphere_sums, bounds);
         let (work, touching) = histories
@@ -957,10 +1023,18 @@ impl<L: ContactLaw> World<L> {
             .zip(active)
             .zip(sums)
             .zip(self.wall_entries.par_iter_mut().zip(self.wall_spare.par_iter_mut()))
+            .zip(self.near_scratch.par_iter_mut())
             .enumerate()
-            .map(|(c, ((((histories, jsides), active), sums), (entries, spare)))| {
+            .map(|(c, (((((histories, jsides), active), sums), (entries, spare)), near))| {
                 let spheres = bounds[c]..bounds[c + 1];
-                let pairs = PairSlices { first: pair_bounds[c], histories, jsides, active };
+                let pairs = PairSlices {
+                    first: pair_bounds[c],
+                    first_crossing: cross_bounds[c],
+                    histories,
+                    jsides,
+                    active,
+                    near,
+                };
                 let touching = pair_chunk(&shared, spheres.clone(), pairs, sums);
                 // Last step's contacts move to the spare buffer and are looked up there.
                 std::mem::swap(entries, spare);
@@ -973,30 +1047,6 @@ impl<L: ContactLaw> World<L> {
             .fold((0.0, 0), |(w, t), (cw, ct)| (w + cw, t + ct));
         self.touching = touching;
         work
-    }
-
-    fn finish_step(&mut self) {
-        let pose = &self.pose;
-        let jsides = &self.contact_forces;
-        let sums = &self.sphere_sums;
-        let inc = &self.incidence;
-        let bodies = &self.bodies;
-        let gravity = self.config.gravity;
-        let damping = self.config.global_damping;
-        let half = 0.5 * self.dt;
-        self.dynamics.par_chunks_mut(BODY_TASK).enumerate().for_each(|(t, chunk)| {
-            finish_chunk(
-                &bodies[t * BODY_TASK..t * BODY_TASK + chunk.len()],
-                chunk,
-                pose,
-                sums,
-                inc,
-                jsides,
-                gravity,
-                damping,
-                half,
-            );
-        });
     }
 
     /// Rebuilds the neighbour list and the wall candidates from the current positions.
@@ -1054,7 +1104,7 @@ impl<L: ContactLaw> World<L> {
     /// pairs whose history is not fresh.
     pub(crate) fn clear_j_sides(&mut self) {
         self.contact_forces.clear();
-        self.contact_forces.resize(self.keys.len(), JSide::ZERO);
+        self.contact_forces.resize(self.incidence.j_list.len(), JSide::ZERO);
         let fresh = L::History::default();
         self.active.clear();
         self.active.extend(self.histories.iter().map(|h| *h != fresh));
@@ -1640,16 +1690,50 @@ struct ForceInputs<'a, L: ContactLaw> {
     motion: &'a [SphereMotion],
     keys: &'a [u64],
     i_start: &'a [u32],
+    /// Each pair's place in the compact j-side store ([`Incidence::cross_slot`]).
+    cross_slot: &'a [u32],
     masks: &'a [u64],
     walls: &'a [WorldWall],
 }
 
-/// One chunk's share of the per-pair arrays, which start at pair `first`.
+/// One chunk's share of the per-pair arrays, which start at pair `first`, and of the compact
+/// j sides of crossing pairs, which start at `first_crossing`.
 struct PairSlices<'a, H> {
     first: usize,
+    first_crossing: usize,
     histories: &'a mut [H],
     jsides: &'a mut [JSide],
     active: &'a mut [bool],
+    /// Scratch for the pairs found near.
+    near: &'a mut Vec<NearPair>,
+}
+
+/// What the force pass writes per pair: [`PairSlices`] without the scratch.
+struct PairState<'a, H> {
+    first: usize,
+    first_crossing: usize,
+    histories: &'a mut [H],
+    jsides: &'a mut [JSide],
+    active: &'a mut [bool],
+}
+
+impl<H: Default> PairState<'_, H> {
+    /// The j side of the chunk's pair `c` (a local slot), which must cross the chunk's border.
+    #[inline(always)]
+    fn jside_mut(&mut self, cross_slot: &[u32], c: usize) -> &mut JSide {
+        &mut self.jsides[cross_slot[self.first + c] as usize - self.first_crossing]
+    }
+
+    /// A pair that touched is apart: a fresh history and no j side. Written only for a pair
+    /// that touched, so that the many listed-but-apart pairs cost one byte each.
+    #[inline(always)]
+    fn forget(&mut self, cross_slot: &[u32], c: usize) {
+        self.histories[c] = H::default();
+        self.active[c] = false;
+        if cross_slot[self.first + c] != neighbour::NOT_CROSSING {
+            *self.jside_mut(cross_slot, c) = JSide::ZERO;
+        }
+    }
 }
 
 /// Declares `$name`, which runs the `#[inline(always)]` function `$body` compiled for the best
@@ -1730,43 +1814,11 @@ best_instructions! {
 }
 
 best_instructions! {
-    /// [`finish_chunk_body`] compiled for the best instruction set.
-    fn finish_chunk<'a, 'b, 'c, 'd, 'e, 'f>(
-        bodies: &'a [BodyStatic],
-        dynamics: &'b mut [BodyDynamics],
-        pose: &'c [SpherePose],
-        sums: &'d [(Vector3<f64>, Vector3<f64>)],
-        inc: &'e Incidence,
-        jsides: &'f [JSide],
-        gravity: Vector3<f64>,
-        damping: f64,
-        half: f64,
-    ) -> () = finish_chunk_body;
-}
-
-best_instructions! {
-    /// [`advance_chunk_body`] compiled for the best instruction set.
-    fn advance_chunk<'a, 'b, 'c, 'd, 'e, 'f, 'g>(
-        bodies: &'a [BodyStatic],
-        dynamics: &'b mut [BodyDynamics],
-        spheres: &'c [SphereStatic],
-        pose: &'d mut [SpherePose],
-        motion: &'e mut [SphereMotion],
-        refs: &'f [Vector3<f64>],
-        first_body: usize,
-        dt: f64,
-        domain: &'g Domain,
-        sink: f64,
-    ) -> (Option<(usize, bool)>, f64) = advance_chunk_body;
-}
-
-/// A pair that touched is apart: a fresh history and no j side. Written only for a pair that
-/// touched, so that the many listed-but-apart pairs cost one byte each.
-#[inline(always)]
-fn forget<H: Default>(histories: &mut [H], jsides: &mut [JSide], active: &mut [bool], c: usize) {
-    histories[c] = H::default();
-    jsides[c] = JSide::ZERO;
-    active[c] = false;
+    /// [`body_chunk_body`] compiled for the best instruction set.
+    fn body_chunk<'a, 'b, 'c>(
+        shared: &'a BodyPassInputs<'b>,
+        task: BodyTask<'c>,
+    ) -> Advanced = body_chunk_body;
 }
 
 /// Evaluates a group of near pairs in the lanes of `arch` and stores the results: each i
@@ -1778,9 +1830,7 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
     arch: A,
     inputs: &ForceInputs<'_, L>,
     group: &mut LaneGroup,
-    histories: &mut [L::History],
-    jsides: &mut [JSide],
-    active: &mut [bool],
+    state: &mut PairState<'_, L::History>,
     sums: &mut [(Vector3<f64>, Vector3<f64>)],
     first_sphere: usize,
 ) -> usize {
@@ -1800,8 +1850,8 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
             if within_range(inputs.law, pair_of(i, j), sides.0, sides.1, distance2) {
                 (within.i[within.len], within.j[within.len], within.slot[within.len]) = (i, j, c);
                 within.len += 1;
-            } else if active[c] {
-                forget(histories, jsides, active, c);
+            } else if state.active[c] {
+                state.forget(inputs.cross_slot, c);
             }
         }
         *group = within;
@@ -1817,7 +1867,7 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
     }
     let pairs = std::array::from_fn(|k| pair_of(full.i[k], full.j[k]));
     let kinematics = group_kinematics(arch, &full, inputs.pose, inputs.motion, inputs.dt);
-    let mut lane_histories = std::array::from_fn(|k| histories[full.slot[k]]);
+    let mut lane_histories = std::array::from_fn(|k| state.histories[full.slot[k]]);
     let forces = inputs.law.force_lanes(pairs, &kinematics, &mut lane_histories).to_array();
     for (k, f) in forces.iter().enumerate().take(group.len) {
         let c = group.slot[k];
@@ -1830,21 +1880,33 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
             sum.0 -= f.force;
             sum.1 += f.torque_j;
         } else {
-            jsides[c] = JSide { force: f.force, torque: f.torque_j };
+            *state.jside_mut(inputs.cross_slot, c) = JSide { force: f.force, torque: f.torque_j };
         }
-        active[c] = true;
-        histories[c] = lane_histories[k];
+        state.active[c] = true;
+        state.histories[c] = lane_histories[k];
     }
     group.len
+}
+
+/// A listed pair found within reach: its spheres and its slot in the per-pair arrays.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct NearPair {
+    i: u32,
+    j: u32,
+    slot: u32,
 }
 
 /// Sphere–sphere forces of the pairs whose sphere *i* is in `spheres`, in key order: the i side
 /// summed into `sums` (one entry per sphere of the chunk), the j side too when sphere j is in
 /// the chunk, and stored with the pair when it is not. Returns the number of touching pairs.
 ///
-/// The pairs within reach are evaluated [`LANES`] at a time ([`ContactLaw::force_lanes`]), across
-/// spheres *i*; each result is then added to the sums in key order, as one at a time would, so
-/// the sums do not depend on how the pairs fell into groups.
+/// Two sweeps. The first reads only the poses and keeps the pairs within reach (of the largest
+/// range) in `pairs.near`; it is a short loop whose partner loads do not wait on each other, so
+/// many are in flight at once (interleaved with the force evaluation, each group's hundreds of
+/// instructions kept the next partner's load from starting early; the pass waited on them).
+/// The second evaluates the near pairs [`LANES`] at a time ([`ContactLaw::force_lanes`]),
+/// across spheres *i*, and adds each result to the sums in key order, as one at a time would,
+/// so the sums do not depend on how the pairs fell into groups.
 #[inline(always)]
 fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
     arch: A,
@@ -1853,52 +1915,41 @@ fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
     pairs: PairSlices<'_, L::History>,
     sums: &mut [(Vector3<f64>, Vector3<f64>)],
 ) -> usize {
-    let PairSlices { first: pair0, histories, jsides, active } = pairs;
+    let PairSlices { first: pair0, first_crossing, histories, jsides, active, near } = pairs;
+    let mut state = PairState { first: pair0, first_crossing, histories, jsides, active };
     let first_sphere = spheres.start;
-    let mut touching = 0;
-    let mut group = LaneGroup::default();
-    let mut waiting = 0;
-    // Zeroed up front: a sphere's sum receives j sides before its own pairs come.
-    sums.fill((Vector3::zeros(), Vector3::zeros()));
+    let listed = inputs.i_start[spheres.end] as usize - inputs.i_start[spheres.start] as usize;
+    near.clear();
+    near.resize(listed, NearPair::default());
+    let mut found = 0;
     for i in spheres {
         let pa = &inputs.pose[i];
         let contacts = inputs.i_start[i] as usize..inputs.i_start[i + 1] as usize;
         for (c, &key) in (contacts.start - pair0..).zip(&inputs.keys[contacts]) {
-            let j = split_key(key).1 as usize;
-            let pb = &inputs.pose[j];
-            // Within the largest range of any law pair: only the pose is read here. The pair
-            // is written to the group's next slot whether or not, and the group grows only
-            // if: near and apart follow no pattern the branch predictor could learn.
+            let j = split_key(key).1;
+            let pb = &inputs.pose[j as usize];
+            // Within the largest range of any law pair. The pair is written to the next slot
+            // whether or not, and the count grows only if: near and apart follow no pattern the
+            // branch predictor could learn.
             let bound = pa.radius + pb.radius + inputs.max_range;
-            let near = (pb.position - pa.position).norm_squared() < bound * bound;
-            // (The length lives in a register, not in the group, which is in memory; the
-            // remainder is a no-op that spares a bounds check.)
-            let k = waiting % LANES;
-            (group.i[k], group.j[k], group.slot[k]) = (i, j, c);
-            waiting += usize::from(near);
-            if waiting == LANES {
-                group.len = LANES;
-                waiting = 0;
-                touching += evaluate_group(
-                    arch,
-                    inputs,
-                    &mut group,
-                    histories,
-                    jsides,
-                    active,
-                    sums,
-                    first_sphere,
-                );
-            }
-            if !near && active[c] {
-                forget(histories, jsides, active, c);
+            let is_near = (pb.position - pa.position).norm_squared() < bound * bound;
+            // (`found < listed` always; the `min` spares a bounds check.)
+            near[found.min(listed - 1)] = NearPair { i: i as u32, j, slot: c as u32 };
+            found += usize::from(is_near);
+            if !is_near && state.active[c] {
+                state.forget(inputs.cross_slot, c);
             }
         }
     }
-    if waiting > 0 {
-        group.len = waiting;
-        touching +=
-            evaluate_group(arch, inputs, &mut group, histories, jsides, active, sums, first_sphere);
+    // Zeroed up front: a sphere's sum receives j sides before its own pairs come.
+    sums.fill((Vector3::zeros(), Vector3::zeros()));
+    let mut touching = 0;
+    for run in near[..found].chunks(LANES) {
+        let mut group = LaneGroup { len: run.len(), ..LaneGroup::default() };
+        for (k, p) in run.iter().enumerate() {
+            (group.i[k], group.j[k], group.slot[k]) = (p.i as usize, p.j as usize, p.slot as usize);
+        }
+        touching += evaluate_group(arch, inputs, &mut group, &mut state, sums, first_sphere);
     }
     touching
 }
@@ -1972,57 +2023,71 @@ fn wall_chunk_body<L: ContactLaw>(
     (work, touching)
 }
 
-/// The j sides, gravity, damping and the second half kick of one chunk of bodies.
-#[allow(clippy::too_many_arguments)]
+/// Adds to the sums of the spheres from `first_sphere` on the j sides that the force pass
+/// left for them (`Incidence::j_list`: pairs whose sphere *i* is in an earlier chunk).
+///
+/// One short loop over all the task's spheres rather than one per body inside the kick: the
+/// j sides were written by other chunks and are mostly out of the near caches, and only in a
+/// short loop are many of their loads in flight at once (inside the kick, the summation
+/// waited on them one or two at a time; a third of the pass's time on the settled deck).
 #[inline(always)]
-fn finish_chunk_body(
-    bodies: &[BodyStatic],
-    dynamics: &mut [BodyDynamics],
+fn gather_jsides(
+    shared: &BodyPassInputs<'_>,
+    first_sphere: usize,
+    sums: &mut [(Vector3<f64>, Vector3<f64>)],
+) {
+    let (inc, jsides) = (shared.inc, shared.jsides);
+    for (s, (fs, ts)) in (first_sphere..).zip(sums.iter_mut()) {
+        for &ci in &inc.j_list[inc.j_start[s] as usize..inc.j_start[s + 1] as usize] {
+            // A pair that did not touch has a zero j side (`JSide::ZERO`, +0.0), and adding
+            // it changes no bit: these sums start at +0.0, so they are never −0.0, and
+            // x − 0.0 = x + 0.0 = x for every other x. Reading it costs less than the branch
+            // on `active` (a third of listed pairs touch, which the predictor cannot learn).
+            let f = &jsides[ci as usize];
+            *fs -= f.force;
+            *ts += f.torque;
+        }
+    }
+}
+
+/// The second half kick of one body: its spheres' sums (j sides gathered), the torques of the
+/// sums about the centre, gravity and the optional damping. `pose` and `sums` hold the spheres
+/// from `first_sphere` on.
+#[inline(always)]
+fn finish_body(
+    shared: &BodyPassInputs<'_>,
+    b: &BodyStatic,
+    d: &mut BodyDynamics,
     pose: &[SpherePose],
     sums: &[(Vector3<f64>, Vector3<f64>)],
-    inc: &Incidence,
-    jsides: &[JSide],
-    gravity: Vector3<f64>,
-    damping: f64,
-    half: f64,
+    first_sphere: usize,
 ) {
-    for (d, b) in dynamics.iter_mut().zip(bodies) {
-        let mut force = Vector3::zeros();
-        let mut torque = Vector3::zeros();
-        let first = b.first_sphere as usize;
-        for s in first..first + b.sphere_count as usize {
-            let (mut fs, mut ts) = sums[s];
-            for &ci in &inc.j_list[inc.j_start[s] as usize..inc.j_start[s + 1] as usize] {
-                // A pair that did not touch has a zero j side (`JSide::ZERO`, +0.0), and adding
-                // it changes no bit: these sums start at +0.0, so they are never −0.0, and
-                // x − 0.0 = x + 0.0 = x for every other x. Reading it costs less than the branch
-                // on `active` (a third of listed pairs touch, which the predictor cannot learn).
-                let f = &jsides[ci as usize];
-                fs -= f.force;
-                ts += f.torque;
-            }
-            force += fs;
-            torque += ts;
-            if b.rotates {
-                torque += (pose[s].position - d.position).cross(&fs);
-            }
+    let mut force = Vector3::zeros();
+    let mut torque = Vector3::zeros();
+    let first = b.first_sphere as usize;
+    for s in first..first + b.sphere_count as usize {
+        let (fs, ts) = sums[s - first_sphere];
+        force += fs;
+        torque += ts;
+        if b.rotates {
+            torque += (pose[s - first_sphere].position - d.position).cross(&fs);
         }
-        force += gravity * b.mass;
-        if damping > 0.0 {
-            force -= d.velocity * (damping * b.mass);
-            torque -= d.angular_momentum * damping;
-        }
-        d.force = force;
-        d.torque = torque;
-        let inv_m = b.inverse_mass;
-        d.velocity += force * (inv_m * half);
-        d.angular_momentum += torque * half;
-        d.angular_velocity = if b.rotates {
-            omega_from(&d.orientation, &d.angular_momentum, &b.inverse_moments)
-        } else {
-            d.angular_momentum * b.inverse_moments.x
-        };
     }
+    force += shared.gravity * b.mass;
+    if shared.damping > 0.0 {
+        force -= d.velocity * (shared.damping * b.mass);
+        torque -= d.angular_momentum * shared.damping;
+    }
+    d.force = force;
+    d.torque = torque;
+    let half = 0.5 * shared.dt;
+    d.velocity += force * (b.inverse_mass * half);
+    d.angular_momentum += torque * half;
+    d.angular_velocity = if b.rotates {
+        omega_from(&d.orientation, &d.angular_momentum, &b.inverse_moments)
+    } else {
+        d.angular_momentum * b.inverse_moments.x
+    };
 }
 
 /// The j side of a pair's force: what sphere j receives is `−force` and `torque`.
@@ -2069,66 +2134,142 @@ fn min_bad(a: Option<(usize, bool)>, b: Option<(usize, bool)>) -> Option<(usize,
     }
 }
 
-/// Half kick, drift, health check and sphere placement of one chunk of bodies. Returns the
-/// first offending body (global index, whether not finite) and the largest squared sphere
-/// displacement since the last neighbour build.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn advance_chunk_body(
-    bodies: &[BodyStatic],
-    dynamics: &mut [BodyDynamics],
-    spheres: &[SphereStatic],
-    pose: &mut [SpherePose],
-    motion: &mut [SphereMotion],
-    refs: &[Vector3<f64>],
-    first_body: usize,
-    dt: f64,
-    domain: &Domain,
-    sink: f64,
-) -> (Option<(usize, bool)>, f64) {
-    let half = 0.5 * dt;
-    let mut bad = None;
-    let first_sphere = bodies.first().map_or(0, |b| b.first_sphere as usize);
-    let mut max_disp2: f64 = 0.0;
-    for (k, (d, b)) in dynamics.iter_mut().zip(bodies).enumerate() {
-        let inv_m = b.inverse_mass;
-        d.velocity += d.force * (inv_m * half);
-        d.angular_momentum += d.torque * half;
-        d.position += d.velocity * dt;
-        if b.rotates {
-            free_rotation(&mut d.orientation, &d.angular_momentum, &b.inverse_moments, dt);
-            d.angular_velocity =
-                omega_from(&d.orientation, &d.angular_momentum, &b.inverse_moments);
-        } else {
-            d.angular_velocity = d.angular_momentum * b.inverse_moments.x;
-        }
-        if bad.is_none() {
-            // Any NaN or infinity makes the sum non-finite; three lanes, two adds deep, rather
-            // than a chain of eight dependent additions per body.
-            let lanes = d.position + d.velocity + d.angular_momentum;
-            if !(lanes.x + lanes.y + lanes.z).is_finite() {
-                bad = Some((first_body + k, true));
-            } else if d.position.z >= sink && !inside(domain, &d.position) {
-                bad = Some((first_body + k, false));
-            }
-        }
-        let start = b.first_sphere as usize - first_sphere;
-        for s in start..start + b.sphere_count as usize {
-            let st = &spheres[s];
-            let (p, m) = (&mut pose[s], &mut motion[s]);
-            if st.has_offset {
-                let arm = d.orientation.transform_vector(&st.offset);
-                p.position = d.position + arm;
-                m.velocity = d.velocity + d.angular_velocity.cross(&arm);
-            } else {
-                p.position = d.position;
-                m.velocity = d.velocity;
-            }
-            m.angular_velocity = d.angular_velocity;
-            max_disp2 = max_disp2.max((p.position - refs[s]).norm_squared());
+/// What the first half of a step (half kick, drift, sphere placement) found over some bodies.
+#[derive(Clone, Copy, Debug)]
+struct Advanced {
+    /// The first offending body (global index, whether not finite rather than out of the
+    /// domain).
+    bad: Option<(usize, bool)>,
+    /// The largest squared sphere displacement since the last neighbour build.
+    max_disp2: f64,
+    /// Whether some body's centre is below the sink (so that the step's end removes it).
+    sunk: bool,
+}
+
+impl Advanced {
+    /// Over no body.
+    const NOTHING: Self = Self { bad: None, max_disp2: 0.0, sunk: false };
+
+    /// Over both sets of bodies (independent of the order: the first bad body by index).
+    fn merge(a: Self, b: Self) -> Self {
+        Self {
+            bad: min_bad(a.bad, b.bad),
+            max_disp2: a.max_disp2.max(b.max_disp2),
+            sunk: a.sunk || b.sunk,
         }
     }
-    (bad, max_disp2)
+}
+
+/// What every task of a per-body pass reads.
+struct BodyPassInputs<'a> {
+    spheres: &'a [SphereStatic],
+    refs: &'a [Vector3<f64>],
+    inc: &'a Incidence,
+    jsides: &'a [JSide],
+    gravity: Vector3<f64>,
+    damping: f64,
+    dt: f64,
+    domain: Domain,
+    sink: f64,
+    /// Whether the pass makes the second half kick of the step whose forces were just computed.
+    finish: bool,
+    /// Whether the pass then makes the first half kick and drift of the next step.
+    advance: bool,
+}
+
+/// One task's bodies (from global index `first_body`) and their spheres (from `first_sphere`).
+struct BodyTask<'a> {
+    first_body: usize,
+    first_sphere: usize,
+    bodies: &'a [BodyStatic],
+    dynamics: &'a mut [BodyDynamics],
+    pose: &'a mut [SpherePose],
+    motion: &'a mut [SphereMotion],
+    /// The spheres' force and torque sums of the force pass.
+    sums: &'a mut [(Vector3<f64>, Vector3<f64>)],
+}
+
+/// The per-body pass over one task: for each body in turn, [`finish_body`] and then
+/// [`advance_body`], as `shared` asks. A body reads only its own spheres' poses, which its own
+/// advance then overwrites, so doing both for each body in turn gives the same bits as one pass
+/// of each.
+#[inline(always)]
+fn body_chunk_body(shared: &BodyPassInputs<'_>, task: BodyTask<'_>) -> Advanced {
+    let BodyTask { first_body, first_sphere, bodies, dynamics, pose, motion, sums } = task;
+    if shared.finish {
+        gather_jsides(shared, first_sphere, sums);
+    }
+    let mut found = Advanced::NOTHING;
+    for (k, (d, b)) in dynamics.iter_mut().zip(bodies).enumerate() {
+        if shared.finish {
+            finish_body(shared, b, d, pose, sums, first_sphere);
+        }
+        if shared.advance {
+            advance_body(shared, b, d, first_body + k, pose, motion, first_sphere, &mut found);
+        }
+    }
+    found
+}
+
+/// Half kick, drift, health check and sphere placement of one body (global index `index`),
+/// recorded in `found`. `pose` and `motion` hold the spheres from `first_sphere` on.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn advance_body(
+    shared: &BodyPassInputs<'_>,
+    b: &BodyStatic,
+    d: &mut BodyDynamics,
+    index: usize,
+    pose: &mut [SpherePose],
+    motion: &mut [SphereMotion],
+    first_sphere: usize,
+    found: &mut Advanced,
+) {
+    let dt = shared.dt;
+    let half = 0.5 * dt;
+    let inv_m = b.inverse_mass;
+    d.velocity += d.force * (inv_m * half);
+    d.angular_momentum += d.torque * half;
+    d.position += d.velocity * dt;
+    if b.rotates {
+        free_rotation(&mut d.orientation, &d.angular_momentum, &b.inverse_moments, dt);
+        d.angular_velocity = omega_from(&d.orientation, &d.angular_momentum, &b.inverse_moments);
+    } else {
+        d.angular_velocity = d.angular_momentum * b.inverse_moments.x;
+    }
+    found.sunk |= d.position.z < shared.sink;
+    if found.bad.is_none() {
+        // Any NaN or infinity makes the sum non-finite; three lanes, two adds deep, rather
+        // than a chain of eight dependent additions per body.
+        let lanes = d.position + d.velocity + d.angular_momentum;
+        if !(lanes.x + lanes.y + lanes.z).is_finite() {
+            found.bad = Some((index, true));
+        } else if d.position.z >= shared.sink && !inside(&shared.domain, &d.position) {
+            found.bad = Some((index, false));
+        }
+    }
+    let first = b.first_sphere as usize;
+    for s in first..first + b.sphere_count as usize {
+        let st = &shared.spheres[s];
+        let (p, m) = (&mut pose[s - first_sphere], &mut motion[s - first_sphere]);
+        if st.has_offset {
+            let arm = d.orientation.transform_vector(&st.offset);
+            p.position = d.position + arm;
+            m.velocity = d.velocity + d.angular_velocity.cross(&arm);
+        } else {
+            p.position = d.position;
+            m.velocity = d.velocity;
+        }
+        m.angular_velocity = d.angular_velocity;
+        found.max_disp2 = found.max_disp2.max((p.position - shared.refs[s]).norm_squared());
+    }
+}
+
+/// Adds the time since `clock` to `slot` and restarts the clock.
+fn lap(clock: &mut std::time::Instant, slot: &mut f64) {
+    let now = std::time::Instant::now();
+    *slot += (now - *clock).as_secs_f64();
+    *clock = now;
 }
 
 #[cfg(test)]
