@@ -2467,19 +2467,46 @@ mod tests {
                 let mut world = packed_world(2);
                 world.run(600).unwrap();
                 assert!(world.rebuilds() > 4);
-                states(&world)
-                    .into_iter()
-                    .flat_map(|(id, s)| {
-                        std::iter::once(id).chain(
-                            s.iter()
-                                .flat_map(|v| v.iter().map(|x| x.to_bits()))
-                                .collect::<Vec<_>>(),
-                        )
-                    })
-                    .collect::<Vec<u64>>()
+                state_bits(&world)
             })
             .unwrap()
         };
         assert_eq!(run(1), run(2));
+    }
+
+    /// Every body's id and the bits of its state.
+    fn state_bits(world: &World<Law>) -> Vec<u64> {
+        states(world)
+            .into_iter()
+            .flat_map(|(id, s)| {
+                std::iter::once(id)
+                    .chain(s.iter().flat_map(|v| v.iter().map(|x| x.to_bits())).collect::<Vec<_>>())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_run_gives_the_bits_of_as_many_single_steps_with_removals_and_energy_checks() {
+        // `run` joins the end of one step and the start of the next in one pass, except where a
+        // step ends with a removal or an energy check: both kinds of step occur here (small
+        // spheres and doublets reaching the floor sink below 2.4 mm; a check every 7 steps).
+        let make = || {
+            let mut world = packed_world_of(2, true);
+            world.config.sink_below = Some(0.0024);
+            world.config.energy_check_interval = 7;
+            // The jittered lattice starts with overlaps whose release is a jump by the check's
+            // measure; only the checks' place in the step matters here.
+            world.config.energy_jump_fraction = 100.0;
+            world
+        };
+        let (mut batched, mut single) = (make(), make());
+        batched.run(400).unwrap();
+        for _ in 0..400 {
+            single.step().unwrap();
+        }
+        assert!(batched.removed().0 > 0, "no body sank");
+        assert_eq!(batched.removed(), single.removed());
+        assert_eq!(state_bits(&batched), state_bits(&single));
+        assert_eq!(batched.time().to_bits(), single.time().to_bits());
     }
 }
