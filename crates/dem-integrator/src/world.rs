@@ -822,7 +822,7 @@ impl<L: ContactLaw> World<L> {
             self.forces_of_step(advanced, &mut clock)?;
             let last = k + 1 == steps;
             let energy_due = self.config.energy_check_interval > 0
-                && (self.step).is_multiple_of(self.config.energy_check_interval);
+                && self.step.is_multiple_of(self.config.energy_check_interval);
             if !last && !advanced.sunk && !energy_due {
                 advanced = self.finish_and_advance_pass();
                 lap(&mut clock, &mut self.timings.sum_and_kick);
@@ -830,7 +830,7 @@ impl<L: ContactLaw> World<L> {
             }
             self.finish_pass();
             lap(&mut clock, &mut self.timings.sum_and_kick);
-            if self.config.sink_below.is_some() {
+            if advanced.sunk {
                 self.remove_sunk();
             }
             if energy_due {
@@ -882,14 +882,10 @@ impl<L: ContactLaw> World<L> {
         Ok(())
     }
 
-    /// The first sphere of every body task, and the sphere count at the end.
-    fn task_sphere_bounds(&self) -> Vec<usize> {
-        self.bodies
-            .iter()
-            .step_by(BODY_TASK)
-            .map(|b| b.first_sphere as usize)
-            .chain([self.spheres.len()])
-            .collect()
+    /// The first sphere of each of the bodies `starts`, then the sphere count: the sphere
+    /// bounds of pieces of bodies that begin there.
+    fn sphere_bounds_of(&self, starts: impl Iterator<Item = usize>) -> Vec<usize> {
+        starts.map(|b| self.bodies[b].first_sphere as usize).chain([self.spheres.len()]).collect()
     }
 
     /// 1–2. Half kick, drift, health check and sphere placement, one pass per body task.
@@ -910,7 +906,7 @@ impl<L: ContactLaw> World<L> {
     /// The per-body passes: the finish of a step (`finish`), the advance of the next
     /// (`advance`), or both in turn for each body.
     fn body_pass(&mut self, finish: bool, advance: bool) -> Advanced {
-        let task_spheres = self.task_sphere_bounds();
+        let task_spheres = self.sphere_bounds_of((0..self.bodies.len()).step_by(BODY_TASK));
         self.sphere_sums.resize(self.pose.len(), (Vector3::zeros(), Vector3::zeros()));
         let pose_tasks = split_mut(&mut self.pose, &task_spheres);
         let motion_tasks = split_mut(&mut self.motion, &task_spheres);
@@ -953,11 +949,7 @@ impl<L: ContactLaw> World<L> {
 
     /// First sphere of every body chunk, and the sphere count at the end.
     pub(crate) fn chunk_sphere_bounds(&self) -> Vec<usize> {
-        let starts = &self.chunks[..self.chunks.len() - 1];
-        let mut bounds: Vec<usize> =
-            starts.iter().map(|&b| self.bodies[b].first_sphere as usize).collect();
-        bounds.push(self.spheres.len());
-        bounds
+        self.sphere_bounds_of(self.chunks[..self.chunks.len() - 1].iter().copied())
     }
 
     /// Groups wall contacts (in sphere order) by the chunk of their sphere's body.
@@ -1027,14 +1019,14 @@ impl<L: ContactLaw> World<L> {
             .enumerate()
             .map(|(c, (((((histories, jsides), active), sums), (entries, spare)), near))| {
                 let spheres = bounds[c]..bounds[c + 1];
-                let pairs = PairSlices {
+                let state = PairState {
                     first: pair_bounds[c],
                     first_crossing: cross_bounds[c],
                     histories,
                     jsides,
                     active,
-                    near,
                 };
+                let pairs = PairSlices { state, near };
                 let touching = pair_chunk(&shared, spheres.clone(), pairs, sums);
                 // Last step's contacts move to the spare buffer and are looked up there.
                 std::mem::swap(entries, spare);
@@ -1110,12 +1102,10 @@ impl<L: ContactLaw> World<L> {
         self.active.extend(self.histories.iter().map(|h| *h != fresh));
     }
 
-    /// Removes bodies whose centre fell below the sink, keeping the order of the rest.
+    /// Removes bodies whose centre fell below the sink, keeping the order of the rest. Called
+    /// only when the advance pass found one ([`Advanced::sunk`]; the finish moves no body).
     fn remove_sunk(&mut self) {
         let Some(sink) = self.config.sink_below else { return };
-        if !self.dynamics.iter().any(|d| d.position.z < sink) {
-            return;
-        }
         let mut kept = Vec::with_capacity(self.bodies.len());
         for (k, (b, d)) in self.bodies.iter().zip(&self.dynamics).enumerate() {
             if d.position.z >= sink {
@@ -1696,19 +1686,15 @@ struct ForceInputs<'a, L: ContactLaw> {
     walls: &'a [WorldWall],
 }
 
-/// One chunk's share of the per-pair arrays, which start at pair `first`, and of the compact
-/// j sides of crossing pairs, which start at `first_crossing`.
+/// One chunk's share of what the force pass writes per pair, and its scratch.
 struct PairSlices<'a, H> {
-    first: usize,
-    first_crossing: usize,
-    histories: &'a mut [H],
-    jsides: &'a mut [JSide],
-    active: &'a mut [bool],
+    state: PairState<'a, H>,
     /// Scratch for the pairs found near.
     near: &'a mut Vec<NearPair>,
 }
 
-/// What the force pass writes per pair: [`PairSlices`] without the scratch.
+/// One chunk's share of the per-pair arrays, which start at pair `first`, and of the compact
+/// j sides of crossing pairs, which start at `first_crossing`.
 struct PairState<'a, H> {
     first: usize,
     first_crossing: usize,
@@ -1915,12 +1901,14 @@ fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
     pairs: PairSlices<'_, L::History>,
     sums: &mut [(Vector3<f64>, Vector3<f64>)],
 ) -> usize {
-    let PairSlices { first: pair0, first_crossing, histories, jsides, active, near } = pairs;
-    let mut state = PairState { first: pair0, first_crossing, histories, jsides, active };
+    let PairSlices { mut state, near } = pairs;
+    let pair0 = state.first;
     let first_sphere = spheres.start;
     let listed = inputs.i_start[spheres.end] as usize - inputs.i_start[spheres.start] as usize;
-    near.clear();
-    near.resize(listed, NearPair::default());
+    // Grown, never cleared: the sweep writes every slot it then reads.
+    if near.len() < listed {
+        near.resize(listed, NearPair::default());
+    }
     let mut found = 0;
     for i in spheres {
         let pa = &inputs.pose[i];
@@ -2026,10 +2014,11 @@ fn wall_chunk_body<L: ContactLaw>(
 /// Adds to the sums of the spheres from `first_sphere` on the j sides that the force pass
 /// left for them (`Incidence::j_list`: pairs whose sphere *i* is in an earlier chunk).
 ///
-/// One short loop over all the task's spheres rather than one per body inside the kick: the
-/// j sides were written by other chunks and are mostly out of the near caches, and only in a
-/// short loop are many of their loads in flight at once (inside the kick, the summation
-/// waited on them one or two at a time; a third of the pass's time on the settled deck).
+/// One short loop over all the task's spheres rather than one per body inside the kick, so that
+/// many of these loads (written by other chunks, mostly out of the near caches) can be in flight
+/// at once: inside the kick a profile put about a quarter of the pass's samples on them. Taking
+/// them out did not make the pass measurably faster on one thread (VALIDATION E14): its other
+/// loads then wait instead.
 #[inline(always)]
 fn gather_jsides(
     shared: &BodyPassInputs<'_>,
@@ -2284,9 +2273,9 @@ mod tests {
 
     /// 640 spheres of two sizes on a jittered lattice in a 40 mm box, moving at random: contacts
     /// (sphere–sphere and sphere–wall, with tangential and rolling springs) within a few steps,
-    /// chunks of 256 spheres (three without doublets). With `doublets`, every second body is a clump of two small spheres
-    /// instead of one small sphere, so that bodies have different sphere counts and a spatial
-    /// sort moves the chunks' sphere boundaries.
+    /// chunks of 256 spheres (three without doublets). With `doublets`, every second body is a
+    /// clump of two small spheres instead of one small sphere, so that bodies have different
+    /// sphere counts and a spatial sort moves the chunks' sphere boundaries.
     fn packed_world_of(sort_interval: u64, doublets: bool) -> World<Law> {
         let law = Composite::new(HertzMindlin, CoulombSpring, NoCohesion, Epsd::default());
         let material = Material {
