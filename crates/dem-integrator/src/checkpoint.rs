@@ -11,17 +11,31 @@
 use std::io::{Read, Write};
 
 use dem_contact::ContactLaw;
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::EngineError;
 use crate::history_codec;
 use crate::neighbour::Incidence;
 use crate::world::{
-    BodyDynamics, BodyStatic, SphereKin, SphereStatic, WallEntry, World, chunk_bounds,
+    BodyDynamics, BodyLoad, BodyStatic, SphereKin, SphereStatic, WallEntry, World, chunk_bounds,
 };
 
 const FORMAT: &str = "peanut-dem checkpoint v1";
+
+/// A body's dynamic state as checkpoints store it (the format of v1: the world keeps it split
+/// into [`BodyDynamics`] and [`BodyLoad`], and computes the angular velocity, which is written
+/// for readers of the file and ignored on loading).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+struct BodyRecord {
+    position: Vector3<f64>,
+    velocity: Vector3<f64>,
+    angular_momentum: Vector3<f64>,
+    orientation: UnitQuaternion<f64>,
+    angular_velocity: Vector3<f64>,
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+}
 
 /// A sphere–wall contact without its history.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -51,7 +65,7 @@ struct StateOut<'a> {
     needs_rebuild: bool,
     walls: Vec<[Vector3<f64>; 3]>,
     bodies: &'a [BodyStatic],
-    dynamics: &'a [BodyDynamics],
+    dynamics: Vec<BodyRecord>,
     spheres: &'a [SphereStatic],
     kin: Vec<SphereKin>,
     reference_positions: &'a [Vector3<f64>],
@@ -80,7 +94,7 @@ struct StateIn {
     needs_rebuild: bool,
     walls: Vec<[Vector3<f64>; 3]>,
     bodies: Vec<BodyStatic>,
-    dynamics: Vec<BodyDynamics>,
+    dynamics: Vec<BodyRecord>,
     spheres: Vec<SphereStatic>,
     kin: Vec<SphereKin>,
     reference_positions: Vec<Vector3<f64>>,
@@ -143,7 +157,21 @@ where
             needs_rebuild: self.needs_rebuild,
             walls: self.walls.iter().map(|w| [w.velocity, w.offset, w.offset_at_build()]).collect(),
             bodies: &self.bodies,
-            dynamics: &self.dynamics,
+            dynamics: self
+                .bodies
+                .iter()
+                .zip(&self.dynamics)
+                .zip(&self.loads)
+                .map(|((b, d), l)| BodyRecord {
+                    position: d.position,
+                    velocity: d.velocity,
+                    angular_momentum: d.angular_momentum,
+                    orientation: d.orientation,
+                    angular_velocity: d.angular_velocity(b),
+                    force: l.force,
+                    torque: l.torque,
+                })
+                .collect(),
             spheres: &self.spheres,
             kin: self.pose.iter().zip(&self.motion).map(|(p, m)| SphereKin::join(p, m)).collect(),
             reference_positions: &self.reference_positions,
@@ -256,7 +284,19 @@ where
         for b in &mut self.bodies {
             b.inverse_mass = 1.0 / b.mass;
         }
-        self.dynamics = s.dynamics;
+        (self.dynamics, self.loads) = s
+            .dynamics
+            .iter()
+            .map(|r| {
+                let d = BodyDynamics {
+                    position: r.position,
+                    velocity: r.velocity,
+                    angular_momentum: r.angular_momentum,
+                    orientation: r.orientation,
+                };
+                (d, BodyLoad { force: r.force, torque: r.torque })
+            })
+            .unzip();
         self.spheres = s.spheres;
         (self.pose, self.motion) = s.kin.iter().map(SphereKin::split).unzip();
         self.reference_positions = s.reference_positions;

@@ -229,18 +229,40 @@ pub(crate) struct BodyStatic {
     pub rotates: bool,
 }
 
-/// Per-body state that the step changes.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// Per-body state that the step changes: 104 bytes, all that the body pass reads and writes
+/// of a body besides its spheres. The angular velocity is not stored (it follows from the
+/// angular momentum and orientation, [`BodyDynamics::angular_velocity`]), nor are the forces
+/// ([`BodyLoad`], which the joined pass of [`World::run`] never touches): on the sphere deck
+/// the pass moved 176 bytes per body with both here (VALIDATION E14).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct BodyDynamics {
     pub position: Vector3<f64>,
     pub velocity: Vector3<f64>,
     /// World-frame angular momentum.
     pub angular_momentum: Vector3<f64>,
     pub orientation: UnitQuaternion<f64>,
-    pub angular_velocity: Vector3<f64>,
-    /// Total force of the last evaluation, gravity included.
+}
+
+impl BodyDynamics {
+    /// The world-frame angular velocity `R I⁻¹ Rᵀ L` (for a single sphere, whose three
+    /// moments are equal, `L / I`).
+    #[inline(always)]
+    pub(crate) fn angular_velocity(&self, b: &BodyStatic) -> Vector3<f64> {
+        if b.rotates {
+            omega_from(&self.orientation, &self.angular_momentum, &b.inverse_moments)
+        } else {
+            self.angular_momentum * b.inverse_moments.x
+        }
+    }
+}
+
+/// The total force (gravity and damping included) and the torque about the centre of mass of
+/// a body's last force evaluation, which the next step's first half kick applies. Kept apart
+/// from [`BodyDynamics`]: when [`World::run`] joins one step's second half kick with the next
+/// step's first, the pass hands them over in registers and never stores them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct BodyLoad {
     pub force: Vector3<f64>,
-    /// Total torque about the centre of mass of the last evaluation.
     pub torque: Vector3<f64>,
 }
 
@@ -336,6 +358,9 @@ pub struct World<L: ContactLaw> {
     pub(crate) walls: Vec<WorldWall>,
     pub(crate) bodies: Vec<BodyStatic>,
     pub(crate) dynamics: Vec<BodyDynamics>,
+    /// Per body, the forces of the last force evaluation that a half kick has not yet applied
+    /// in full (stale inside a run, between its joined passes).
+    pub(crate) loads: Vec<BodyLoad>,
     pub(crate) spheres: Vec<SphereStatic>,
     pub(crate) pose: Vec<SpherePose>,
     pub(crate) motion: Vec<SphereMotion>,
@@ -602,6 +627,7 @@ impl<L: ContactLaw> World<L> {
             walls: Vec::new(),
             bodies: Vec::new(),
             dynamics: Vec::new(),
+            loads: Vec::new(),
             spheres: Vec::new(),
             pose: Vec::new(),
             motion: Vec::new(),
@@ -770,18 +796,11 @@ impl<L: ContactLaw> World<L> {
             sphere_count: t.spheres.len() as u32,
             rotates,
         });
-        let dynamics = BodyDynamics {
-            position,
-            velocity,
-            angular_momentum,
-            orientation,
-            angular_velocity: omega_from(&orientation, &angular_momentum, &inverse_moments),
-            force: self.config.gravity * mass,
-            torque: Vector3::zeros(),
-        };
+        let dynamics = BodyDynamics { position, velocity, angular_momentum, orientation };
         self.energy_brought_in +=
             body_energy(&self.bodies[body_index as usize], &dynamics, &self.config.gravity);
         self.dynamics.push(dynamics);
+        self.loads.push(BodyLoad { force: self.config.gravity * mass, torque: Vector3::zeros() });
         self.needs_rebuild = true;
         // Bodies are appended, so existing chunks and their wall contacts stay as they are.
         append_to_chunks(&mut self.chunks, &self.bodies, self.config.chunk_spheres);
@@ -927,17 +946,19 @@ impl<L: ContactLaw> World<L> {
         let bodies = &self.bodies;
         self.dynamics
             .par_chunks_mut(BODY_TASK)
+            .zip(self.loads.par_chunks_mut(BODY_TASK))
             .zip(pose_tasks)
             .zip(motion_tasks)
             .zip(sum_tasks)
             .enumerate()
-            .map(|(t, (((dynamics, pose), motion), sums))| {
+            .map(|(t, ((((dynamics, loads), pose), motion), sums))| {
                 let first = t * BODY_TASK;
                 let task = BodyTask {
                     first_body: first,
                     first_sphere: task_spheres[t],
                     bodies: &bodies[first..first + dynamics.len()],
                     dynamics,
+                    loads,
                     pose,
                     motion,
                     sums,
@@ -1165,6 +1186,7 @@ impl<L: ContactLaw> World<L> {
         let mut sphere_map = vec![u32::MAX; self.spheres.len()];
         let mut bodies = Vec::with_capacity(order.len());
         let mut dynamics = Vec::with_capacity(order.len());
+        let mut loads = Vec::with_capacity(order.len());
         let mut spheres = Vec::with_capacity(n_spheres);
         let mut pose = Vec::with_capacity(n_spheres);
         let mut motion = Vec::with_capacity(n_spheres);
@@ -1189,6 +1211,7 @@ impl<L: ContactLaw> World<L> {
             }
             bodies.push(nb);
             dynamics.push(self.dynamics[old_body as usize]);
+            loads.push(self.loads[old_body as usize]);
         }
         let mut pairs: Vec<(u64, L::History)> = self
             .keys
@@ -1226,6 +1249,7 @@ impl<L: ContactLaw> World<L> {
         entries.sort_by_key(|e| e.sphere);
         self.bodies = bodies;
         self.dynamics = dynamics;
+        self.loads = loads;
         self.spheres = spheres;
         self.pose = pose;
         self.motion = motion;
@@ -1265,7 +1289,7 @@ impl<L: ContactLaw> World<L> {
             .zip(&self.dynamics)
             .map(|(b, d)| {
                 0.5 * b.mass * d.velocity.norm_squared()
-                    + 0.5 * d.angular_velocity.dot(&d.angular_momentum)
+                    + 0.5 * d.angular_velocity(b).dot(&d.angular_momentum)
             })
             .sum()
     }
@@ -1384,12 +1408,16 @@ impl<L: ContactLaw> World<L> {
     pub fn body(&self, index: usize) -> Option<BodyView<'_>> {
         let b = self.bodies.get(index)?;
         let d = self.dynamics.get(index)?;
-        Some(BodyView { static_: b, dynamics: d })
+        Some(BodyView { static_: b, dynamics: d, load: &self.loads[index] })
     }
 
     /// Views of every body, in storage order.
     pub fn bodies(&self) -> impl ExactSizeIterator<Item = BodyView<'_>> + '_ {
-        self.bodies.iter().zip(&self.dynamics).map(|(b, d)| BodyView { static_: b, dynamics: d })
+        self.bodies.iter().zip(&self.dynamics).zip(&self.loads).map(|((b, d), l)| BodyView {
+            static_: b,
+            dynamics: d,
+            load: l,
+        })
     }
 
     /// Every sphere: (centre, radius, velocity, persistent body id, template index).
@@ -1430,11 +1458,6 @@ impl<L: ContactLaw> World<L> {
         d.angular_momentum = d.orientation.transform_vector(
             &d.orientation.inverse_transform_vector(&angular_velocity).component_mul(&moments),
         );
-        d.angular_velocity = if b.rotates {
-            omega_from(&d.orientation, &d.angular_momentum, &b.inverse_moments)
-        } else {
-            d.angular_momentum * b.inverse_moments.x
-        };
         Ok(())
     }
 
@@ -1449,6 +1472,7 @@ impl<L: ContactLaw> World<L> {
 pub struct BodyView<'a> {
     static_: &'a BodyStatic,
     dynamics: &'a BodyDynamics,
+    load: &'a BodyLoad,
 }
 
 impl BodyView<'_> {
@@ -1482,7 +1506,7 @@ impl BodyView<'_> {
     }
     /// Angular velocity, world frame (rad/s).
     pub fn angular_velocity(&self) -> Vector3<f64> {
-        self.dynamics.angular_velocity
+        self.dynamics.angular_velocity(self.static_)
     }
     /// Angular momentum about the centre of mass, world frame (kg m²/s).
     pub fn angular_momentum(&self) -> Vector3<f64> {
@@ -1494,7 +1518,7 @@ impl BodyView<'_> {
     }
     /// Total force of the last evaluation, gravity included (N).
     pub fn force(&self) -> Vector3<f64> {
-        self.dynamics.force
+        self.load.force
     }
 }
 
@@ -1516,7 +1540,7 @@ pub struct SphereView {
 }
 
 fn body_energy(b: &BodyStatic, d: &BodyDynamics, gravity: &Vector3<f64>) -> f64 {
-    0.5 * b.mass * d.velocity.norm_squared() + 0.5 * d.angular_velocity.dot(&d.angular_momentum)
+    0.5 * b.mass * d.velocity.norm_squared() + 0.5 * d.angular_velocity(b).dot(&d.angular_momentum)
         - b.mass * gravity.dot(&d.position)
 }
 
@@ -2040,8 +2064,8 @@ fn gather_jsides(
 }
 
 /// The second half kick of one body: its spheres' sums (j sides gathered), the torques of the
-/// sums about the centre, gravity and the optional damping. `pose` and `sums` hold the spheres
-/// from `first_sphere` on.
+/// sums about the centre, gravity and the optional damping; returns the total. `pose` and
+/// `sums` hold the spheres from `first_sphere` on.
 #[inline(always)]
 fn finish_body(
     shared: &BodyPassInputs<'_>,
@@ -2050,7 +2074,7 @@ fn finish_body(
     pose: &[SpherePose],
     sums: &[(Vector3<f64>, Vector3<f64>)],
     first_sphere: usize,
-) {
+) -> BodyLoad {
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
     let first = b.first_sphere as usize;
@@ -2067,16 +2091,10 @@ fn finish_body(
         force -= d.velocity * (shared.damping * b.mass);
         torque -= d.angular_momentum * shared.damping;
     }
-    d.force = force;
-    d.torque = torque;
     let half = 0.5 * shared.dt;
     d.velocity += force * (b.inverse_mass * half);
     d.angular_momentum += torque * half;
-    d.angular_velocity = if b.rotates {
-        omega_from(&d.orientation, &d.angular_momentum, &b.inverse_moments)
-    } else {
-        d.angular_momentum * b.inverse_moments.x
-    };
+    BodyLoad { force, torque }
 }
 
 /// The j side of a pair's force: what sphere j receives is `−force` and `torque`.
@@ -2172,6 +2190,8 @@ struct BodyTask<'a> {
     first_sphere: usize,
     bodies: &'a [BodyStatic],
     dynamics: &'a mut [BodyDynamics],
+    /// Read by an advance without a finish, written by a finish without an advance.
+    loads: &'a mut [BodyLoad],
     pose: &'a mut [SpherePose],
     motion: &'a mut [SphereMotion],
     /// The spheres' force and torque sums of the force pass.
@@ -2184,48 +2204,63 @@ struct BodyTask<'a> {
 /// of each.
 #[inline(always)]
 fn body_chunk_body(shared: &BodyPassInputs<'_>, task: BodyTask<'_>) -> Advanced {
-    let BodyTask { first_body, first_sphere, bodies, dynamics, pose, motion, sums } = task;
+    let BodyTask { first_body, first_sphere, bodies, dynamics, loads, pose, motion, sums } = task;
     if shared.finish {
         gather_jsides(shared, first_sphere, sums);
     }
     let mut found = Advanced::NOTHING;
-    for (k, (d, b)) in dynamics.iter_mut().zip(bodies).enumerate() {
-        if shared.finish {
-            finish_body(shared, b, d, pose, sums, first_sphere);
-        }
+    for (k, ((d, load), b)) in dynamics.iter_mut().zip(loads.iter_mut()).zip(bodies).enumerate() {
+        let current = if shared.finish {
+            let fresh = finish_body(shared, b, d, pose, sums, first_sphere);
+            if !shared.advance {
+                *load = fresh;
+            }
+            fresh
+        } else {
+            *load
+        };
         if shared.advance {
-            advance_body(shared, b, d, first_body + k, pose, motion, first_sphere, &mut found);
+            let at = Placement { index: first_body + k, first_sphere };
+            advance_body(shared, b, d, &current, at, pose, motion, &mut found);
         }
     }
     found
 }
 
-/// Half kick, drift, health check and sphere placement of one body (global index `index`),
-/// recorded in `found`. `pose` and `motion` hold the spheres from `first_sphere` on.
+/// Where a body sits in the arrays of a body task.
+#[derive(Clone, Copy)]
+struct Placement {
+    /// The body's global index.
+    index: usize,
+    /// The global index of the task's first sphere (`pose` and `motion` start there).
+    first_sphere: usize,
+}
+
+/// Half kick by `load`, drift, health check and sphere placement of one body, recorded in
+/// `found`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn advance_body(
     shared: &BodyPassInputs<'_>,
     b: &BodyStatic,
     d: &mut BodyDynamics,
-    index: usize,
+    load: &BodyLoad,
+    at: Placement,
     pose: &mut [SpherePose],
     motion: &mut [SphereMotion],
-    first_sphere: usize,
     found: &mut Advanced,
 ) {
+    let Placement { index, first_sphere } = at;
     let dt = shared.dt;
     let half = 0.5 * dt;
     let inv_m = b.inverse_mass;
-    d.velocity += d.force * (inv_m * half);
-    d.angular_momentum += d.torque * half;
+    d.velocity += load.force * (inv_m * half);
+    d.angular_momentum += load.torque * half;
     d.position += d.velocity * dt;
     if b.rotates {
         free_rotation(&mut d.orientation, &d.angular_momentum, &b.inverse_moments, dt);
-        d.angular_velocity = omega_from(&d.orientation, &d.angular_momentum, &b.inverse_moments);
-    } else {
-        d.angular_velocity = d.angular_momentum * b.inverse_moments.x;
     }
+    let omega = d.angular_velocity(b);
     found.sunk |= d.position.z < shared.sink;
     if found.bad.is_none() {
         // Any NaN or infinity makes the sum non-finite; three lanes, two adds deep, rather
@@ -2238,18 +2273,28 @@ fn advance_body(
         }
     }
     let first = b.first_sphere as usize;
+    if !b.rotates {
+        // One sphere at the centre (`ParticleTemplate::is_single_sphere`): its static record,
+        // 40 bytes, need not be read.
+        let (p, m) = (&mut pose[first - first_sphere], &mut motion[first - first_sphere]);
+        p.position = d.position;
+        m.velocity = d.velocity;
+        m.angular_velocity = omega;
+        found.max_disp2 = found.max_disp2.max((p.position - shared.refs[first]).norm_squared());
+        return;
+    }
     for s in first..first + b.sphere_count as usize {
         let st = &shared.spheres[s];
         let (p, m) = (&mut pose[s - first_sphere], &mut motion[s - first_sphere]);
         if st.has_offset {
             let arm = d.orientation.transform_vector(&st.offset);
             p.position = d.position + arm;
-            m.velocity = d.velocity + d.angular_velocity.cross(&arm);
+            m.velocity = d.velocity + omega.cross(&arm);
         } else {
             p.position = d.position;
             m.velocity = d.velocity;
         }
-        m.angular_velocity = d.angular_velocity;
+        m.angular_velocity = omega;
         found.max_disp2 = found.max_disp2.max((p.position - shared.refs[s]).norm_squared());
     }
 }
