@@ -909,22 +909,22 @@ impl<L: ContactLaw> World<L> {
 
     /// 1–2. Half kick, drift, health check and sphere placement, one pass per body task.
     fn advance_pass(&mut self) -> Advanced {
-        self.body_pass(false, true)
+        self.body_pass(BodyPassKind::Advance)
     }
 
     /// 5. The j sides, bodies and the second half kick, one pass per body task.
     fn finish_pass(&mut self) {
-        self.body_pass(true, false);
+        self.body_pass(BodyPassKind::Finish);
     }
 
     /// Step 5 of one step and steps 1–2 of the next in one pass ([`World::run`]).
     fn finish_and_advance_pass(&mut self) -> Advanced {
-        self.body_pass(true, true)
+        self.body_pass(BodyPassKind::FinishAndAdvance)
     }
 
     /// The per-body passes: the finish of a step (`finish`), the advance of the next
     /// (`advance`), or both in turn for each body.
-    fn body_pass(&mut self, finish: bool, advance: bool) -> Advanced {
+    fn body_pass(&mut self, kind: BodyPassKind) -> Advanced {
         let task_spheres = self.sphere_bounds_of((0..self.bodies.len()).step_by(BODY_TASK));
         self.sphere_sums.resize(self.pose.len(), (Vector3::zeros(), Vector3::zeros()));
         let pose_tasks = split_mut(&mut self.pose, &task_spheres);
@@ -940,8 +940,7 @@ impl<L: ContactLaw> World<L> {
             dt: self.dt,
             domain: self.config.domain,
             sink: self.config.sink_below.unwrap_or(f64::NEG_INFINITY),
-            finish,
-            advance,
+            kind,
         };
         let bodies = &self.bodies;
         self.dynamics
@@ -2178,10 +2177,35 @@ struct BodyPassInputs<'a> {
     dt: f64,
     domain: Domain,
     sink: f64,
-    /// Whether the pass makes the second half kick of the step whose forces were just computed.
-    finish: bool,
-    /// Whether the pass then makes the first half kick and drift of the next step.
-    advance: bool,
+    /// What the pass makes of each body.
+    kind: BodyPassKind,
+}
+
+/// What a per-body pass makes of each body: the end of the step whose forces were just computed
+/// (the j sides, the body's force sum and the second half kick), the start of the next step
+/// (the first half kick, the drift and the sphere placement), or both, in that order.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum BodyPassKind {
+    /// The start of a step: from the loads kept at the end of the last.
+    Advance,
+    /// The end of a step: the loads are kept for the next start.
+    Finish,
+    /// The end of one step and the start of the next, the loads handed over in registers.
+    FinishAndAdvance,
+}
+
+impl BodyPassKind {
+    /// Whether the pass ends the step whose forces were just computed.
+    #[inline(always)]
+    fn finishes(self) -> bool {
+        matches!(self, Self::Finish | Self::FinishAndAdvance)
+    }
+
+    /// Whether the pass starts the next step.
+    #[inline(always)]
+    fn advances(self) -> bool {
+        matches!(self, Self::Advance | Self::FinishAndAdvance)
+    }
 }
 
 /// One task's bodies (from global index `first_body`) and their spheres (from `first_sphere`).
@@ -2205,21 +2229,22 @@ struct BodyTask<'a> {
 #[inline(always)]
 fn body_chunk_body(shared: &BodyPassInputs<'_>, task: BodyTask<'_>) -> Advanced {
     let BodyTask { first_body, first_sphere, bodies, dynamics, loads, pose, motion, sums } = task;
-    if shared.finish {
+    let (finishes, advances) = (shared.kind.finishes(), shared.kind.advances());
+    if finishes {
         gather_jsides(shared, first_sphere, sums);
     }
     let mut found = Advanced::NOTHING;
     for (k, ((d, load), b)) in dynamics.iter_mut().zip(loads.iter_mut()).zip(bodies).enumerate() {
-        let current = if shared.finish {
+        let current = if finishes {
             let fresh = finish_body(shared, b, d, pose, sums, first_sphere);
-            if !shared.advance {
+            if !advances {
                 *load = fresh;
             }
             fresh
         } else {
             *load
         };
-        if shared.advance {
+        if advances {
             let at = Placement { index: first_body + k, first_sphere };
             advance_body(shared, b, d, &current, at, pose, motion, &mut found);
         }
@@ -2542,5 +2567,46 @@ mod tests {
         assert_eq!(batched.removed(), single.removed());
         assert_eq!(state_bits(&batched), state_bits(&single));
         assert_eq!(batched.time().to_bits(), single.time().to_bits());
+    }
+
+    #[test]
+    fn a_run_stops_at_the_energy_jump_that_as_many_single_steps_stop_at() {
+        // The test above cannot see a check that `run` skips or makes on a half-finished state:
+        // a check that passes changes no bit. Here the checks fail: the lattice's overlaps are
+        // released as a jump, and a tight allowance makes that a blow-up. `run` must stop at the
+        // same check, with the same energies to the bit, as single steps do (a skipped check
+        // would let it run on), and report the energy of the finished step (a check made before
+        // the step's second half kick would report another).
+        let make = || {
+            let mut world = packed_world_of(2, true);
+            world.config.energy_check_interval = 7;
+            world.config.energy_jump_fraction = 1e-3;
+            world
+        };
+        let (mut batched, mut single) = (make(), make());
+        let batched_error = batched.run(400).expect_err("the tight allowance must be exceeded");
+        let single_error = (0..400)
+            .find_map(|_| single.step().err())
+            .expect("the tight allowance must be exceeded");
+        let stopped = |e: &EngineError| match e {
+            EngineError::BlowUp {
+                step,
+                kind: BlowUp::EnergyJump { before, after, allowed },
+                ..
+            } => (*step, before.to_bits(), after.to_bits(), allowed.to_bits()),
+            other => panic!("not an energy jump: {other}"),
+        };
+        let (step, _, after, _) = stopped(&single_error);
+        assert!(step.is_multiple_of(7), "stopped at step {step}, not at a check");
+        assert_eq!(stopped(&batched_error), stopped(&single_error));
+        assert_eq!(state_bits(&batched), state_bits(&single));
+        // `step` is `run(1)`, so the two above share the check's place in the step. Against a
+        // run without checks (a check changes no bit): the energy reported is that of the
+        // finished step, and the world is left at its end.
+        let mut unchecked = make();
+        unchecked.config.energy_check_interval = 0;
+        unchecked.run(step).unwrap();
+        assert_eq!(after, unchecked.mechanical_energy().to_bits());
+        assert_eq!(state_bits(&batched), state_bits(&unchecked));
     }
 }
