@@ -254,6 +254,13 @@ impl BodyDynamics {
             self.angular_momentum * b.inverse_moments.x
         }
     }
+
+    /// Translational plus rotational kinetic energy `½ m v² + ½ ω·L` (J).
+    #[inline(always)]
+    pub(crate) fn kinetic_energy(&self, b: &BodyStatic) -> f64 {
+        0.5 * b.mass * self.velocity.norm_squared()
+            + 0.5 * self.angular_velocity(b).dot(&self.angular_momentum)
+    }
 }
 
 /// The total force (gravity and damping included) and the torque about the centre of mass of
@@ -922,8 +929,8 @@ impl<L: ContactLaw> World<L> {
         self.body_pass(BodyPassKind::FinishAndAdvance)
     }
 
-    /// The per-body passes: the finish of a step (`finish`), the advance of the next
-    /// (`advance`), or both in turn for each body.
+    /// The per-body passes: the finish of a step, the advance of the next, or both in turn for
+    /// each body, as `kind` says.
     fn body_pass(&mut self, kind: BodyPassKind) -> Advanced {
         let task_spheres = self.sphere_bounds_of((0..self.bodies.len()).step_by(BODY_TASK));
         self.sphere_sums.resize(self.pose.len(), (Vector3::zeros(), Vector3::zeros()));
@@ -1283,14 +1290,7 @@ impl<L: ContactLaw> World<L> {
 
     /// Kinetic energy, translational plus rotational (J), summed in body order.
     pub fn kinetic_energy(&self) -> f64 {
-        self.bodies
-            .iter()
-            .zip(&self.dynamics)
-            .map(|(b, d)| {
-                0.5 * b.mass * d.velocity.norm_squared()
-                    + 0.5 * d.angular_velocity(b).dot(&d.angular_momentum)
-            })
-            .sum()
+        self.bodies.iter().zip(&self.dynamics).map(|(b, d)| d.kinetic_energy(b)).sum()
     }
 
     /// Kinetic plus gravitational potential energy `−m g·x` (J).
@@ -1539,8 +1539,7 @@ pub struct SphereView {
 }
 
 fn body_energy(b: &BodyStatic, d: &BodyDynamics, gravity: &Vector3<f64>) -> f64 {
-    0.5 * b.mass * d.velocity.norm_squared() + 0.5 * d.angular_velocity(b).dot(&d.angular_momentum)
-        - b.mass * gravity.dot(&d.position)
+    d.kinetic_energy(b) - b.mass * gravity.dot(&d.position)
 }
 
 fn inside(domain: &Domain, p: &Vector3<f64>) -> bool {
