@@ -842,6 +842,15 @@ fn a_funnel_pour_forms_a_pile_and_resumes_bit_for_bit_on_another_thread_count() 
     assert!(pile.mass_on_plate > 0.8 * inserted_mass);
     // Spheres flow freely through this funnel: none is left above its outlet.
     assert_eq!(pile.mass_in_funnel, 0.0);
+    // The discharge: recorded through the interruption (the resumed run reports the same bits),
+    // all of the inserted mass through the outlet (none is left above it), and none of it sooner
+    // than free fall from the lowest insertion height (z = 0.19 m, at rest) to the outlet
+    // (z = 0.13 m): √(2 × 0.06 / 9.81) = 0.1106 s.
+    let discharge = full.discharge.clone().expect("a funnel pour has a discharge");
+    assert_eq!(Some(&discharge), resumed.discharge.as_ref(), "the resumed run's discharge");
+    assert!((discharge.passed_mass - inserted_mass).abs() <= 1e-12 * inserted_mass);
+    assert!(discharge.t05 >= (2.0f64 * 0.06 / 9.81).sqrt(), "{}", discharge.t05);
+    assert!(discharge.t05 < discharge.t95 && discharge.t95 <= full.time, "{discharge:?}");
     // 300 rolling-resistant spheres make a low heap, a few layers high; LIGGGHTS gave 19°–30° for
     // 4000 of them (peer-runs.md). A sensible range for this small pile: 8°–35°, and more than
     // one and a half sphere diameters high (a heap, not a monolayer).
@@ -895,7 +904,7 @@ fn results_change_only_with_the_engine_revision() {
     // the new fingerprint here.
     assert_eq!(
         fingerprint(None, "hscm"),
-        (5, 4549, 17_022_921_867_928_573_144),
+        (6, 4549, 17_022_921_867_928_573_144),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -909,7 +918,7 @@ fn mixed_body_results_change_only_with_the_engine_revision() {
     // revision 4 2862170168020961086).
     assert_eq!(
         fingerprint_of("fingerprint-mixed.scenario.ron", 0.8, None, "mixed"),
-        (5, 66_120, 9_040_318_113_016_521_053),
+        (6, 66_120, 9_040_318_113_016_521_053),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -921,7 +930,7 @@ fn hertz_mindlin_results_change_only_with_the_engine_revision() {
     // the HSCM path, so they need a fingerprint of their own.
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
-        (5, 17_276, 7_201_998_360_194_508_353),
+        (6, 17_276, 7_201_998_360_194_508_353),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

@@ -56,7 +56,9 @@
 /// adds the j side of a pair within the chunk to its sphere's sum at once; only pairs across
 /// chunks leave theirs for the summation to gather (VALIDATION E14). The sums are made in a
 /// different order, so results change by round-off.
-pub const ENGINE_REVISION: u32 = 5;
+/// Revision 6: results carry the funnel's discharge ([`observe::Discharge`]); what is simulated is
+/// unchanged to the bit (the fingerprints' hashes stand), but revision-5 results lack it.
+pub const ENGINE_REVISION: u32 = 6;
 
 mod checkpoint;
 pub mod decks;

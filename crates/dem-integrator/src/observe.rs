@@ -16,6 +16,15 @@
 //!   remains the reference; this one needs no rendering;
 //! - **geometric angle**: `atan(height / base radius)`, the cone that has the pile's height and
 //!   base.
+//!
+//! With a funnel, the run also records its **discharge** ([`Discharge`]): at every check the mass
+//! that has passed the outlet plane `z_o`, `M(t) = Σ m (bodies with centre below z_o) + the mass
+//! removed below the sink` (nothing is inserted below the outlet). With `M_end` the last value,
+//! `t_q` is the first time `M` reaches `q M_end`, linearly interpolated between checks; the
+//! **discharge time** is `t₉₅ − t₅`, the time over which the middle 90 % of the mass passes, and
+//! the **mass flow rate** `0.9 M_end / (t₉₅ − t₅)`. The 5 % and 95 % points, not the first and
+//! last body, because a few straws that bounce or hang in the cone would decide those alone; a
+//! video or a logging balance under the plate gives the same two readings of a physical test.
 
 use serde::{Deserialize, Serialize};
 
@@ -178,6 +187,63 @@ pub fn observe_pile<L: ContactLaw>(
     }
 }
 
+/// The funnel's discharge over a run (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Discharge {
+    /// Height of the outlet plane (m).
+    pub outlet_z: f64,
+    /// Mass that had passed the outlet at the end of the run (kg).
+    pub passed_mass: f64,
+    /// When 5 % of it had passed (s).
+    pub t05: f64,
+    /// When 95 % of it had passed (s).
+    pub t95: f64,
+    /// `t95 − t05` (s).
+    pub discharge_time: f64,
+    /// `0.9 passed_mass / discharge_time` (kg/s).
+    pub mass_flow_rate: f64,
+    /// The passed mass at every check: (time s, mass kg).
+    pub series: Vec<(f64, f64)>,
+}
+
+/// Mass that has passed below `outlet_z` (kg): the bodies whose centre is below it, and those
+/// removed below the sink (which fell past it).
+pub fn mass_passed<L: ContactLaw>(world: &World<L>, outlet_z: f64) -> f64 {
+    let below: f64 = world
+        .bodies()
+        .filter(|b| b.position().z < outlet_z)
+        .map(|b| b.mass())
+        .fold(0.0, |a, m| a + m);
+    below + world.removed().1
+}
+
+/// The discharge from the passed mass sampled over a run; `None` when nothing passed or the
+/// 5 % and 95 % points fall at the same time (a single check saw all of it pass).
+pub fn discharge(outlet_z: f64, series: &[(f64, f64)]) -> Option<Discharge> {
+    let &(_, passed_mass) = series.last()?;
+    if passed_mass.is_nan() || passed_mass <= 0.0 {
+        return None;
+    }
+    let crossing = |q: f64| {
+        let level = q * passed_mass;
+        let k = series.iter().position(|&(_, m)| m >= level)?;
+        let (t1, m1) = series[k];
+        let Some(&(t0, m0)) = k.checked_sub(1).map(|p| &series[p]) else { return Some(t1) };
+        Some(t0 + (t1 - t0) * (level - m0) / (m1 - m0))
+    };
+    let (t05, t95) = (crossing(0.05)?, crossing(0.95)?);
+    let discharge_time = t95 - t05;
+    (discharge_time > 0.0).then(|| Discharge {
+        outlet_z,
+        passed_mass,
+        t05,
+        t95,
+        discharge_time,
+        mass_flow_rate: 0.9 * passed_mass / discharge_time,
+        series: series.to_vec(),
+    })
+}
+
 /// Mean and sample standard deviation (NaN for an empty set, sd 0 for one value).
 pub fn mean_sd(values: &[f64]) -> (f64, f64) {
     if values.is_empty() {
@@ -199,4 +265,39 @@ pub fn rms_speed<L: ContactLaw>(world: &World<L>) -> f64 {
         return 0.0;
     }
     (world.bodies().map(|b| b.velocity().norm_squared()).sum::<f64>() / n as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn discharge_reads_the_5_and_95_percent_points_between_checks() {
+        // A steady flow of 1 kg/s from t = 1 s to 2 s, sampled every 0.25 s: the passed mass
+        // reaches 0.05 kg at 1.05 s and 0.95 kg at 1.95 s, between samples.
+        let series: Vec<(f64, f64)> = (0..=12)
+            .map(|k| {
+                let t = 0.25 * k as f64;
+                (t, (t - 1.0).clamp(0.0, 1.0))
+            })
+            .collect();
+        let d = discharge(0.05, &series).expect("a discharge");
+        // Linear interpolation on a linear ramp is exact up to round-off.
+        assert!((d.t05 - 1.05).abs() < 1e-12 && (d.t95 - 1.95).abs() < 1e-12, "{d:?}");
+        assert!((d.discharge_time - 0.9).abs() < 1e-12);
+        assert!((d.mass_flow_rate - 1.0).abs() < 1e-12);
+        assert_eq!(d.series.len(), 13);
+    }
+
+    #[test]
+    fn no_discharge_when_nothing_passed_or_all_at_one_check() {
+        assert!(discharge(0.0, &[]).is_none());
+        assert!(discharge(0.0, &[(0.0, 0.0), (1.0, 0.0)]).is_none());
+        // Everything between two checks: both points interpolate inside the same interval, so
+        // the time is still resolved.
+        let d = discharge(0.0, &[(0.0, 0.0), (1.0, 2.0)]).expect("resolved by interpolation");
+        assert!((d.discharge_time - 0.9).abs() < 1e-12);
+        // Everything already through at the first check: no interval to read it from.
+        assert!(discharge(0.0, &[(0.5, 2.0), (1.0, 2.0)]).is_none());
+    }
 }

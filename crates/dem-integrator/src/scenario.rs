@@ -37,7 +37,9 @@ use serde::{Deserialize, Serialize};
 use crate::factory::{
     Factory, FactoryConfig, FactoryState, InsertionRegion, ParticleType, SizeDistribution,
 };
-use crate::observe::{PileObservables, Plate, observe_pile, rms_speed};
+use crate::observe::{
+    Discharge, PileObservables, Plate, discharge, mass_passed, observe_pile, rms_speed,
+};
 use crate::output::{write_atomically, write_csv, write_vtu};
 use crate::{Domain, EngineError, ParticleTemplate, World, WorldConfig};
 
@@ -859,6 +861,10 @@ pub struct RunnerState {
     pub next_snapshot: u64,
     /// Factory progress.
     pub factory: FactoryState,
+    /// The mass passed below the funnel's outlet at every check so far: (time s, mass kg)
+    /// ([`crate::observe::Discharge`]; empty without a funnel, and in checkpoints of revision 5).
+    #[serde(default)]
+    pub passed: Vec<(f64, f64)>,
 }
 
 /// The result of a run (written as `result.json`).
@@ -900,6 +906,10 @@ pub struct RunResult {
     pub threads: usize,
     /// The pile, if the rig has a plate.
     pub pile: Option<PileObservables>,
+    /// The funnel's discharge, if the rig has a funnel and anything passed its outlet (absent
+    /// from results of revision 5).
+    #[serde(default)]
+    pub discharge: Option<Discharge>,
     /// Output files written (relative to the output directory).
     pub files: Vec<String>,
 }
@@ -1146,6 +1156,7 @@ fn run_with_law<L: ContactLaw + 'static>(
         settled_at: None,
         next_snapshot: 0,
         factory: factory.state().clone(),
+        passed: Vec::new(),
     };
     if options.resume {
         let bytes = std::fs::read(&checkpoint_path).map_err(|e| EngineError::Io {
@@ -1216,6 +1227,9 @@ fn run_with_law<L: ContactLaw + 'static>(
             files.push(name);
         }
         if step % check_every == 0 {
+            if let Some(outlet) = rig.funnel_outlet_z {
+                state.passed.push((world.time(), mass_passed(&world, outlet)));
+            }
             let speed = rms_speed(&world);
             let calm = speed < s.time.settle_speed && factory.done();
             state.calm_since = if calm { state.calm_since.or(Some(world.time())) } else { None };
@@ -1293,6 +1307,7 @@ fn run_with_law<L: ContactLaw + 'static>(
         wall_s: started.elapsed().as_secs_f64(),
         threads: rayon::current_num_threads(),
         pile,
+        discharge: rig.funnel_outlet_z.and_then(|z| discharge(z, &state.passed)),
         files,
     };
     let json = serde_json::to_string_pretty(&result)

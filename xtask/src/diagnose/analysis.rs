@@ -246,6 +246,11 @@ impl Surfaces {
                             y.push(*v);
                         }
                     }
+                    if points.is_empty() {
+                        // Not simulated here (a discharge time without a funnel): nothing to
+                        // warn of unless it was observed, which the comparison reports.
+                        continue;
+                    }
                     match Surrogate::fit(&points, &y, &degrees, noise) {
                         Ok(s) => {
                             per_obs.insert(o, s);
@@ -970,9 +975,6 @@ pub fn diagnose(
         residuals.push((plan.models[b].name.clone(), assessments[b].fit.residuals.clone()));
     }
     let mut notes = surfaces.warnings.clone();
-    for c in &obs.conditions {
-        notes.extend(c.notes.iter().map(|n| format!("condition `{}`: {n}", c.name)));
-    }
     if surfaces.blocked > 0 {
         notes.push(format!(
             "{} simulated piles reached the funnel outlet: their observables are set by the rig \
@@ -1013,6 +1015,7 @@ fn expected_sigma(setup: &Setup, surfaces: &Surfaces, o: Observable) -> f64 {
     let instrument = match o {
         Observable::Angle => e.angle,
         Observable::Mass => e.mass,
+        Observable::DischargeTime => e.time,
         _ => e.length,
     };
     let scatter = surfaces.stochastic_sd(o).unwrap_or(0.0);
@@ -1065,6 +1068,8 @@ fn next_measurement(
     };
     let names: Vec<String> = between.iter().map(|&i| plan.models[i].name.clone()).collect();
     let mut best: Option<Candidate> = None;
+    // Candidates every compared model predicts (a discharge time needs a funnel).
+    let mut candidates = 0;
     for ci in 0..plan.conditions.len() {
         for o in Observable::ALL {
             if targets.iter().any(|t| t.condition == ci && t.observable == o) {
@@ -1075,6 +1080,7 @@ fn next_measurement(
             if preds.iter().any(Option::is_none) {
                 continue;
             }
+            candidates += 1;
             let preds: Vec<(f64, f64)> = preds.into_iter().flatten().collect();
             let meas = expected_sigma(setup, surfaces, o);
             let mut separation = f64::INFINITY;
@@ -1106,8 +1112,7 @@ fn next_measurement(
             let reason = if sep >= 2.0 {
                 format!(
                     "their predictions differ by at least {sep:.1} combined uncertainties there \
-                     (the largest separation among {} candidate measurements)",
-                    plan.conditions.len() * Observable::ALL.len() - targets.len()
+                     (the largest separation among {candidates} candidate measurements)"
                 )
             } else {
                 format!(

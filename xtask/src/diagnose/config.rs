@@ -160,13 +160,27 @@ pub struct ExpectedUncertainty {
     pub length: f64,
     /// Mass (kg) per repeat.
     pub mass: f64,
+    /// Discharge time (s) per repeat.
+    #[serde(default = "default_time_uncertainty")]
+    pub time: f64,
+}
+
+/// 5 ms per discharge time: a 240 frame/s slow-motion video read to about a frame at each end.
+fn default_time_uncertainty() -> f64 {
+    5e-3
 }
 
 impl Default for ExpectedUncertainty {
     /// Three repeats; 1° per angle (the scatter of repeated funnel tests, peer-runs.md), 1 mm per
-    /// length, 0.1 g per weighing.
+    /// length, 0.1 g per weighing, 5 ms per discharge time.
     fn default() -> Self {
-        Self { repeats: 3, angle: 1f64.to_radians(), length: 1e-3, mass: 1e-4 }
+        Self {
+            repeats: 3,
+            angle: 1f64.to_radians(),
+            length: 1e-3,
+            mass: 1e-4,
+            time: default_time_uncertainty(),
+        }
     }
 }
 
@@ -189,8 +203,34 @@ pub struct SelftestSpec {
     pub calibrated_spread: f64,
     /// Measurement noise added to the synthetic observations (`cargo xtask observe --noise`).
     pub noise: String,
+    /// What the synthetic tests measure (default: everything the engine can measure).
+    #[serde(default = "every_quantity")]
+    pub measure: Vec<MeasuredQuantity>,
     /// Seed of the draws and of the synthetic tests.
     pub seed: u64,
+}
+
+/// A quantity a physical test measures: a field of an observations file's `measured`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeasuredQuantity {
+    /// The angle of repose per repeat and azimuth.
+    Angle,
+    /// The pile height.
+    Height,
+    /// The base radius.
+    BaseRadius,
+    /// The mass on the plate.
+    Mass,
+    /// The surface profiles h(r).
+    Profiles,
+    /// The funnel's discharge time.
+    DischargeTime,
+}
+
+fn every_quantity() -> Vec<MeasuredQuantity> {
+    use MeasuredQuantity::*;
+    vec![Angle, Height, BaseRadius, Mass, Profiles, DischargeTime]
 }
 
 /// Sizes of a self-test.
@@ -259,6 +299,9 @@ impl DiagnoseConfig {
         if let Some(s) = &self.selftest {
             if s.conditions.len() < 2 {
                 bail!("field `selftest.conditions`: held-out scoring needs at least two");
+            }
+            if s.measure.is_empty() {
+                bail!("field `selftest.measure`: the synthetic tests must measure something");
             }
             if !(0.0 <= s.strength.0 && s.strength.0 <= s.strength.1 && s.strength.1 <= 1.0) {
                 bail!("field `selftest.strength`: needs 0 ≤ low ≤ high ≤ 1");

@@ -73,6 +73,7 @@ fn pile(angle: f64, height: f64) -> PileValues {
         height,
         base_radius: 0.05,
         mass: 0.01,
+        discharge_time: None,
         profile_radii: Vec::new(),
         profile_heights: Vec::new(),
         blocked: false,

@@ -66,8 +66,8 @@ pub struct Measured {
     /// Mass of the pile on the plate (a mass).
     #[serde(default)]
     pub mass: Option<Quantity>,
-    /// Time for the funnel to empty (a time). Read and reported; the engine does not measure it,
-    /// so it does not enter the diagnosis.
+    /// The funnel's discharge time (a time): from 5 % to 95 % of the mass through its outlet,
+    /// as the engine measures it (`dem_integrator::observe::Discharge`).
     #[serde(default)]
     pub discharge_time: Option<Quantity>,
     /// Surface profiles h(r), one per repeat.
@@ -150,11 +150,14 @@ pub enum Observable {
     ProfileFlank,
     /// … the outer third (m).
     ProfileToe,
+    /// The funnel's discharge time: from 5 % to 95 % of the mass that passes its outlet (s;
+    /// `dem_integrator::observe::Discharge`).
+    DischargeTime,
 }
 
 impl Observable {
     /// Every observable.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Angle,
         Self::Height,
         Self::BaseRadius,
@@ -162,6 +165,7 @@ impl Observable {
         Self::ProfileApex,
         Self::ProfileFlank,
         Self::ProfileToe,
+        Self::DischargeTime,
     ];
 
     /// Name in reports and JSON.
@@ -174,6 +178,7 @@ impl Observable {
             Self::ProfileApex => "profile_apex",
             Self::ProfileFlank => "profile_flank",
             Self::ProfileToe => "profile_toe",
+            Self::DischargeTime => "discharge_time",
         }
     }
 
@@ -182,6 +187,7 @@ impl Observable {
         match self {
             Self::Angle => ("°", 180.0 / std::f64::consts::PI),
             Self::Mass => ("g", 1e3),
+            Self::DischargeTime => ("ms", 1e3),
             _ => ("mm", 1e3),
         }
     }
@@ -199,6 +205,7 @@ impl Observable {
             Self::ProfileFlank => "flanks",
             Self::BaseRadius | Self::ProfileToe => "toe",
             Self::Mass => "whole pile",
+            Self::DischargeTime => "funnel flow",
         }
     }
 }
@@ -231,8 +238,6 @@ pub struct Condition {
     pub profile_radii: Option<Vec<f64>>,
     /// The observed profile averaged over azimuths and repeats (m), at `profile_radii`.
     pub profile_mean: Option<Vec<f64>>,
-    /// Notes about what was read but is not used (discharge time).
-    pub notes: Vec<String>,
 }
 
 /// A parsed, checked observations file.
@@ -494,18 +499,16 @@ pub fn check(file: &ObservationsFile, dir: &Path) -> Result<Observations> {
             (Observable::Height, m.height.as_ref(), Dimension::Length, "height"),
             (Observable::BaseRadius, m.base_radius.as_ref(), Dimension::Length, "base_radius"),
             (Observable::Mass, m.mass.as_ref(), Dimension::Mass, "mass"),
+            (
+                Observable::DischargeTime,
+                m.discharge_time.as_ref(),
+                Dimension::Time,
+                "discharge_time",
+            ),
         ] {
             if let Some(q) = q {
                 values.insert(observable, convert(q, dim, &what(field))?);
             }
-        }
-        let mut notes = Vec::new();
-        if let Some(q) = &m.discharge_time {
-            let t = convert(q, Dimension::Time, &what("discharge_time"))?;
-            notes.push(format!(
-                "discharge time {:.2} s read but not compared: the engine does not measure it",
-                t.mean
-            ));
         }
         let mut profile_radii = None;
         let mut profile_mean = None;
@@ -532,7 +535,6 @@ pub fn check(file: &ObservationsFile, dir: &Path) -> Result<Observations> {
             values,
             profile_radii,
             profile_mean,
-            notes,
         });
     }
     Ok(Observations {

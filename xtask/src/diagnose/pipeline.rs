@@ -444,6 +444,10 @@ pub struct PileValues {
     pub base_radius: f64,
     /// Mass on the plate.
     pub mass: f64,
+    /// The funnel's discharge time (s), where the rig has a funnel (absent from values cached
+    /// before engine revision 6).
+    #[serde(default)]
+    pub discharge_time: Option<f64>,
     /// Radial bin centres of the profile.
     pub profile_radii: Vec<f64>,
     /// Profile heights per azimuth sector.
@@ -476,6 +480,7 @@ impl PileValues {
             height: pile.pile_height,
             base_radius: pile.base_radius,
             mass: pile.mass_on_plate,
+            discharge_time: result.discharge.as_ref().map(|d| d.discharge_time),
             profile_radii: pile.profile_radii.clone(),
             profile_heights: pile.profile_heights.clone(),
             blocked: pile.mass_in_funnel > 0.0,
@@ -548,6 +553,7 @@ impl PileValues {
             Observable::ProfileApex => band(0),
             Observable::ProfileFlank => band(1),
             Observable::ProfileToe => band(2),
+            Observable::DischargeTime => self.discharge_time,
         }
     }
 }

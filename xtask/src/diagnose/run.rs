@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 
 use super::analysis::{Diagnosis, Surfaces, diagnose};
 use super::config::DiagnoseConfig;
-use super::observations::{self, Observations};
+use super::observations::{self, Observable, Observations};
 use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure};
 use super::report;
 use crate::store::Store;
@@ -84,7 +84,19 @@ pub fn inputs(config: &DiagnoseConfig, obs: &Observations) -> Vec<ConditionInput
 pub fn check_conditions(setup: &Setup, obs: &Observations, config_path: &Path) -> Result<()> {
     let file = obs.path.as_ref().map_or_else(|| obs.name.clone(), |p| p.display().to_string());
     for c in &obs.conditions {
-        setup.condition_scenario(&c.name, &c.changes).with_context(|| file.clone())?;
+        let scenario =
+            setup.condition_scenario(&c.name, &c.changes).with_context(|| file.clone())?;
+        let has_funnel = matches!(
+            scenario.rig,
+            dem_integrator::scenario::RigSpec::Repose { funnel: Some(_), .. }
+        );
+        if c.values.contains_key(&Observable::DischargeTime) && !has_funnel {
+            bail!(
+                "{file}: condition `{}` gives a discharge_time, but its rig has no funnel: the \
+                 engine measures a discharge only through a funnel's outlet",
+                c.name
+            );
+        }
     }
     for c in &setup.config.candidates {
         setup
@@ -168,6 +180,31 @@ mod tests {
             assert!(e.starts_with("odd.ron: condition `odd`: change"), "{changes}: {e}");
             assert!(e.contains(says), "{changes}: {e}");
         }
+        Ok(())
+    }
+
+    #[test]
+    fn a_discharge_time_needs_a_funnel() -> Result<()> {
+        let setup = mock::setup_from(mock::CONFIG)?;
+        let timed = |changes: &str| -> Result<String> {
+            let text = format!(
+                "ObservationsFile(name: \"t\", conditions: [(name: \"odd\", changes: [{changes}], \
+                 measured: (discharge_time: Values(unit: \"ms\", values: [120.0, 130.0])))])"
+            );
+            let mut obs = check(&parse(&text, "odd.ron")?, Path::new("."))?;
+            obs.path = Some(PathBuf::from("odd.ron"));
+            let c = &obs.conditions[0];
+            // Read in SI and compared like any other observable.
+            assert!((c.values[&Observable::DischargeTime].mean - 0.125).abs() < 1e-15);
+            Ok(match check_conditions(&setup, &obs, Path::new(mock::CONFIG_PATH)) {
+                Ok(()) => String::new(),
+                Err(e) => format!("{e:#}"),
+            })
+        };
+        assert_eq!(timed("OutletHeight(0.1)")?, "");
+        let e = timed("Rig(LiftedCylinder(diameter: 0.08, height: 0.1))")?;
+        assert!(e.starts_with("odd.ron: condition `odd` gives a discharge_time"), "{e}");
+        assert!(e.contains("no funnel"), "{e}");
         Ok(())
     }
 

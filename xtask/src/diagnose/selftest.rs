@@ -30,7 +30,7 @@ use super::observations::{self, ConditionSpec, ObservationsFile};
 use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set_parameter};
 use super::report;
 use super::run::{Options, load_config};
-use super::synthetic::{Noise, measured};
+use super::synthetic::{Noise, NoiseDraws, measured, only};
 use crate::markdown::Table;
 use crate::store::Store;
 
@@ -215,7 +215,7 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
             k + 1,
             truth.as_deref().unwrap_or("null")
         ));
-        let mut case_rng = Pcg64::seed_from_u64(spec.seed.wrapping_add(k as u64 + 1));
+        let mut case_draws = NoiseDraws::new(spec.seed.wrapping_add(k as u64 + 1));
         let file = ObservationsFile {
             name: format!("selftest case {}", k + 1),
             description: format!(
@@ -233,10 +233,15 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
                     name: c.name.clone(),
                     description: c.description.clone(),
                     changes: c.changes.clone(),
-                    measured: measured(
-                        &js.iter().map(|&j| &values[j]).collect::<Vec<_>>(),
-                        &noise,
-                        &mut case_rng,
+                    // Every quantity is drawn, kept or not, so that the noise of those kept
+                    // does not depend on which the others are.
+                    measured: only(
+                        measured(
+                            &js.iter().map(|&j| &values[j]).collect::<Vec<_>>(),
+                            &noise,
+                            &mut case_draws,
+                        ),
+                        &spec.measure,
                     ),
                 })
                 .collect(),

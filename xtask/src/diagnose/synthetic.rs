@@ -2,15 +2,17 @@
 //! self-test's synthetic physical tests produce.
 //!
 //! Each pile becomes one repeat: its silhouette angles per azimuth, its height, base radius,
-//! mass on the plate and surface profile (the engine's radial bins and azimuth sectors), each
-//! with optional Gaussian measurement noise of a given standard deviation per value
-//! (`--noise angle=1deg,height=1mm,base_radius=2mm,mass=0.1g,profile=1mm`; a missing entry is
-//! noise-free). Units in the file: degrees, millimetres, grams.
+//! mass on the plate, surface profile (the engine's radial bins and azimuth sectors) and, with a
+//! funnel, the funnel's discharge time, each with optional Gaussian measurement noise of a given
+//! standard deviation per value
+//! (`--noise angle=1deg,height=1mm,base_radius=2mm,mass=0.1g,profile=1mm,discharge=5ms`; a
+//! missing entry is noise-free). Units in the file: degrees, millimetres, grams, seconds.
 
 use anyhow::{Result, bail};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
+use super::config::MeasuredQuantity;
 use super::observations::{Measured, Profile, Quantity};
 use super::pipeline::PileValues;
 use super::units::Dimension;
@@ -28,10 +30,13 @@ pub struct Noise {
     pub mass: f64,
     /// Per profile height (m).
     pub profile: f64,
+    /// Per discharge time (s).
+    pub discharge: f64,
 }
 
 impl Noise {
-    /// Parses `name=value+unit,…` (names: angle, height, base_radius, mass, profile).
+    /// Parses `name=value+unit,…` (names: angle, height, base_radius, mass, profile,
+    /// discharge).
     pub fn parse(spec: &str) -> Result<Self> {
         let mut noise = Self::default();
         for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -57,8 +62,9 @@ impl Noise {
                 "base_radius" => (&mut noise.base_radius, Dimension::Length),
                 "mass" => (&mut noise.mass, Dimension::Mass),
                 "profile" => (&mut noise.profile, Dimension::Length),
+                "discharge" => (&mut noise.discharge, Dimension::Time),
                 other => bail!(
-                    "noise `{item}`: unknown quantity `{other}` (angle, height, base_radius, mass, profile)"
+                    "noise `{item}`: unknown quantity `{other}` (angle, height, base_radius, mass, profile, discharge)"
                 ),
             };
             let f = dimension
@@ -77,8 +83,29 @@ pub fn normal(rng: &mut Pcg64) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// The random streams of measurement noise: one for the quantities measured since the first
+/// release, one of its own for the discharge time, so that adding the discharge (engine
+/// revision 6) left every other value's noise, for the same seed, as it was.
+#[derive(Clone, Debug)]
+pub struct NoiseDraws {
+    /// Angles, heights, base radii, masses and profiles.
+    pub pile: Pcg64,
+    /// Discharge times.
+    pub discharge: Pcg64,
+}
+
+impl NoiseDraws {
+    /// Both streams from one seed (the pile stream is `Pcg64::seed_from_u64(seed)`).
+    pub fn new(seed: u64) -> Self {
+        // "disch" in ASCII: any constant gives a stream unrelated to the pile stream's.
+        const DISCHARGE: u64 = 0x64_6973_6368;
+        Self { pile: Pcg64::seed_from_u64(seed), discharge: Pcg64::seed_from_u64(seed ^ DISCHARGE) }
+    }
+}
+
 /// The measurements of a set of repeated piles, with noise.
-pub fn measured(piles: &[&PileValues], noise: &Noise, rng: &mut Pcg64) -> Measured {
+pub fn measured(piles: &[&PileValues], noise: &Noise, draws: &mut NoiseDraws) -> Measured {
+    let rng = &mut draws.pile;
     let mut jitter = |v: f64, sd: f64| if sd > 0.0 { v + sd * normal(rng) } else { v };
     // A pile whose silhouettes could not be measured has no angle: like a photo that could not be
     // read, its repeat is missing from the angles only.
@@ -103,6 +130,17 @@ pub fn measured(piles: &[&PileValues], noise: &Noise, rng: &mut Pcg64) -> Measur
                 .collect(),
         })
         .collect();
+    // A pile without a discharge (no funnel, or nothing passed) is left out of the times, as
+    // one without a silhouette is of the angles.
+    let rng = &mut draws.discharge;
+    let discharge: Vec<f64> = piles
+        .iter()
+        .filter_map(|p| p.discharge_time)
+        .map(|t| {
+            let t = if noise.discharge > 0.0 { t + noise.discharge * normal(rng) } else { t };
+            t.max(0.0)
+        })
+        .collect();
     Measured {
         angle: (!angles.is_empty()).then(|| Quantity::PerAzimuth {
             unit: "deg".into(),
@@ -116,10 +154,39 @@ pub fn measured(piles: &[&PileValues], noise: &Noise, rng: &mut Pcg64) -> Measur
             uncertainty: 0.0,
         }),
         mass: Some(Quantity::Values { unit: "g".into(), values: mass, uncertainty: 0.0 }),
-        discharge_time: None,
+        discharge_time: (!discharge.is_empty()).then(|| Quantity::Values {
+            unit: "s".into(),
+            values: discharge,
+            uncertainty: 0.0,
+        }),
         profiles,
         photos: Vec::new(),
     }
+}
+
+/// `measured` with only the quantities in `which` (the rest left out, as a test that did not
+/// measure them).
+pub fn only(mut measured: Measured, which: &[MeasuredQuantity]) -> Measured {
+    let keeps = |q: MeasuredQuantity| which.contains(&q);
+    if !keeps(MeasuredQuantity::Angle) {
+        measured.angle = None;
+    }
+    if !keeps(MeasuredQuantity::Height) {
+        measured.height = None;
+    }
+    if !keeps(MeasuredQuantity::BaseRadius) {
+        measured.base_radius = None;
+    }
+    if !keeps(MeasuredQuantity::Mass) {
+        measured.mass = None;
+    }
+    if !keeps(MeasuredQuantity::Profiles) {
+        measured.profiles.clear();
+    }
+    if !keeps(MeasuredQuantity::DischargeTime) {
+        measured.discharge_time = None;
+    }
+    measured
 }
 
 #[cfg(test)]
@@ -137,5 +204,34 @@ mod tests {
         let e = format!("{:#}", Noise::parse("colour=1mm").unwrap_err());
         assert!(e.contains("colour"), "{e}");
         Ok(())
+    }
+
+    #[test]
+    fn a_test_keeps_only_what_it_measures_and_the_rest_keeps_its_noise() {
+        let pile = PileValues {
+            azimuth_angles: vec![0.7, 0.72],
+            angle: Some(0.71),
+            unmeasured: None,
+            geometric_angle: None,
+            height: 0.03,
+            base_radius: 0.05,
+            mass: 0.01,
+            discharge_time: Some(0.12),
+            profile_radii: vec![0.01, 0.02],
+            profile_heights: vec![vec![0.02, 0.01]],
+            blocked: false,
+            settled: true,
+            wall_s: 0.0,
+        };
+        let noise = Noise::parse("angle=1deg,height=1mm,discharge=5ms").unwrap_or_default();
+        let draw = || measured(&[&pile], &noise, &mut NoiseDraws::new(7));
+        let all = draw();
+        let some = only(draw(), &[MeasuredQuantity::Height, MeasuredQuantity::DischargeTime]);
+        assert!(some.angle.is_none() && some.base_radius.is_none() && some.mass.is_none());
+        assert!(some.profiles.is_empty());
+        // What is kept is what was drawn with everything measured, to the bit.
+        assert_eq!(some.height, all.height);
+        assert_eq!(some.discharge_time, all.discharge_time);
+        assert!(all.angle.is_some() && !all.profiles.is_empty());
     }
 }

@@ -15,14 +15,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use dem_integrator::scenario::{LoadedScenario, RunResult, Scenario};
-use rand::SeedableRng;
 
 use crate::calibration::config::MeasurementConfig;
 use crate::calibration::simulate;
 use crate::diagnose::changes::Change;
 use crate::diagnose::observations::{self, ConditionSpec, ObservationsFile};
 use crate::diagnose::pipeline::PileValues;
-use crate::diagnose::synthetic::{Noise, measured};
+use crate::diagnose::synthetic::{Noise, NoiseDraws, measured};
 
 /// Command-line arguments of `cargo xtask observe`.
 #[derive(clap::Args, Debug)]
@@ -211,7 +210,7 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     }
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(args.seed);
+    let mut draws = NoiseDraws::new(args.seed);
     let mut conditions = Vec::new();
     for (name, _, scenario, values) in &groups {
         let changes = match &base {
@@ -226,7 +225,7 @@ pub fn run(args: Args) -> Result<()> {
                 scenario.name
             ),
             changes,
-            measured: measured(&values.iter().collect::<Vec<_>>(), &noise, &mut rng),
+            measured: measured(&values.iter().collect::<Vec<_>>(), &noise, &mut draws),
         });
     }
     let file = ObservationsFile {
