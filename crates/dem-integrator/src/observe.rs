@@ -217,8 +217,8 @@ pub fn mass_passed<L: ContactLaw>(world: &World<L>, outlet_z: f64) -> f64 {
     below + world.removed().1
 }
 
-/// The discharge from the passed mass sampled over a run; `None` when nothing passed or the
-/// 5 % and 95 % points fall at the same time (a single check saw all of it pass).
+/// The discharge from the passed mass sampled over a run; `None` when nothing passed, or when
+/// all of it had passed by the first sample (no interval to read the two points from).
 pub fn discharge(outlet_z: f64, series: &[(f64, f64)]) -> Option<Discharge> {
     let &(_, passed_mass) = series.last()?;
     if passed_mass.is_nan() || passed_mass <= 0.0 {
