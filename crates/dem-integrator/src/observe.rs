@@ -92,11 +92,7 @@ pub fn observe_pile<L: ContactLaw>(
     let r_max = world.spheres().map(|s| s.radius).fold(0.0, f64::max);
     let outlet = funnel_outlet_z.unwrap_or(f64::INFINITY);
     let in_funnel = |p: &nalgebra::Vector3<f64>| p.z > outlet;
-    let mass_in_funnel: f64 = world
-        .bodies()
-        .filter(|b| in_funnel(&b.position()))
-        .map(|b| b.mass())
-        .fold(0.0, |a, m| a + m);
+    let mass_in_funnel = body_mass_where(world, in_funnel);
     let on_plate: Vec<bool> = world
         .bodies()
         .map(|b| {
@@ -209,12 +205,15 @@ pub struct Discharge {
 /// Mass that has passed below `outlet_z` (kg): the bodies whose centre is below it, and those
 /// removed below the sink (which fell past it).
 pub fn mass_passed<L: ContactLaw>(world: &World<L>, outlet_z: f64) -> f64 {
-    let below: f64 = world
-        .bodies()
-        .filter(|b| b.position().z < outlet_z)
-        .map(|b| b.mass())
-        .fold(0.0, |a, m| a + m);
-    below + world.removed().1
+    body_mass_where(world, |p| p.z < outlet_z) + world.removed().1
+}
+
+/// The mass of the bodies whose centre satisfies `at` (kg), summed in body order.
+fn body_mass_where<L: ContactLaw>(
+    world: &World<L>,
+    at: impl Fn(&nalgebra::Vector3<f64>) -> bool,
+) -> f64 {
+    world.bodies().filter(|b| at(&b.position())).map(|b| b.mass()).fold(0.0, |a, m| a + m)
 }
 
 /// The discharge from the passed mass sampled over a run; `None` when nothing passed, or when

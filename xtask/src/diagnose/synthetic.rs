@@ -103,21 +103,25 @@ impl NoiseDraws {
     }
 }
 
+/// `v` with Gaussian noise of standard deviation `sd` (none drawn when `sd` is 0).
+fn jitter(v: f64, sd: f64, rng: &mut Pcg64) -> f64 {
+    if sd > 0.0 { v + sd * normal(rng) } else { v }
+}
+
 /// The measurements of a set of repeated piles, with noise.
 pub fn measured(piles: &[&PileValues], noise: &Noise, draws: &mut NoiseDraws) -> Measured {
     let rng = &mut draws.pile;
-    let mut jitter = |v: f64, sd: f64| if sd > 0.0 { v + sd * normal(rng) } else { v };
+    let mut noisy = |v: f64, sd: f64| jitter(v, sd, rng);
     // A pile whose silhouettes could not be measured has no angle: like a photo that could not be
     // read, its repeat is missing from the angles only.
     let angles: Vec<Vec<f64>> = piles
         .iter()
         .filter(|p| !p.azimuth_angles.is_empty())
-        .map(|p| p.azimuth_angles.iter().map(|a| jitter(*a, noise.angle).to_degrees()).collect())
+        .map(|p| p.azimuth_angles.iter().map(|a| noisy(*a, noise.angle).to_degrees()).collect())
         .collect();
-    let height = piles.iter().map(|p| jitter(p.height, noise.height) * 1e3).collect();
-    let base_radius =
-        piles.iter().map(|p| jitter(p.base_radius, noise.base_radius) * 1e3).collect();
-    let mass = piles.iter().map(|p| jitter(p.mass, noise.mass) * 1e3).collect();
+    let height = piles.iter().map(|p| noisy(p.height, noise.height) * 1e3).collect();
+    let base_radius = piles.iter().map(|p| noisy(p.base_radius, noise.base_radius) * 1e3).collect();
+    let mass = piles.iter().map(|p| noisy(p.mass, noise.mass) * 1e3).collect();
     let profiles = piles
         .iter()
         .map(|p| Profile {
@@ -126,20 +130,16 @@ pub fn measured(piles: &[&PileValues], noise: &Noise, draws: &mut NoiseDraws) ->
             heights: p
                 .profile_heights
                 .iter()
-                .map(|h| h.iter().map(|v| (jitter(*v, noise.profile)).max(0.0) * 1e3).collect())
+                .map(|h| h.iter().map(|v| (noisy(*v, noise.profile)).max(0.0) * 1e3).collect())
                 .collect(),
         })
         .collect();
     // A pile without a discharge (no funnel, or nothing passed) is left out of the times, as
     // one without a silhouette is of the angles.
-    let rng = &mut draws.discharge;
     let discharge: Vec<f64> = piles
         .iter()
         .filter_map(|p| p.discharge_time)
-        .map(|t| {
-            let t = if noise.discharge > 0.0 { t + noise.discharge * normal(rng) } else { t };
-            t.max(0.0)
-        })
+        .map(|t| jitter(t, noise.discharge, &mut draws.discharge).max(0.0))
         .collect();
     Measured {
         angle: (!angles.is_empty()).then(|| Quantity::PerAzimuth {
