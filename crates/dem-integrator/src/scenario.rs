@@ -507,6 +507,20 @@ impl LoadedScenario {
         Self::parse(&text, &path.display().to_string(), &base)
     }
 
+    /// The scenario as a file that stands alone anywhere: relative template paths
+    /// (`Csv { path }`) resolved against the directory it was read from.
+    pub fn standalone(&self) -> Scenario {
+        let mut s = self.scenario.clone();
+        for template in &mut s.templates {
+            if let ShapeSpec::Csv { path } = &mut template.shape
+                && Path::new(path.as_str()).is_relative()
+            {
+                *path = self.base_dir.join(path.as_str()).display().to_string();
+            }
+        }
+        s
+    }
+
     /// An error at the first mention of `needle`.
     pub fn error_at(&self, needle: &str, message: impl Into<String>) -> EngineError {
         let (line, column) = locate(&self.text, needle);

@@ -11,9 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use dem_integrator::scenario::{
-    LoadedScenario, RunOptions, RunResult, Scenario, ShapeSpec, run_scenario,
-};
+use dem_integrator::scenario::{LoadedScenario, RunOptions, RunResult, Scenario, run_scenario};
 use dem_repose::{
     Band, BaseChoice, GeometricOptions, MeasureOptions, PileMeasurement, PolarityChoice,
     SilhouetteOptions, Sphere, geometric_angle, measure_pile, render_silhouette,
@@ -99,7 +97,7 @@ impl BaseScenario {
         seed: u64,
         law: Option<&str>,
     ) -> Result<Scenario> {
-        let mut s = self.loaded.scenario.clone();
+        let mut s = self.loaded.standalone();
         s.seed = seed;
         if let Some(name) = law {
             s.law.law = name.to_owned();
@@ -121,13 +119,6 @@ impl BaseScenario {
                 Parameter::Friction(..) => pair.friction = value,
                 Parameter::RollingFriction(..) => pair.rolling_friction = value,
                 Parameter::CohesionEnergyDensity(..) => pair.cohesion_energy_density = value,
-            }
-        }
-        for template in &mut s.templates {
-            if let ShapeSpec::Csv { path } = &mut template.shape
-                && Path::new(path.as_str()).is_relative()
-            {
-                *path = self.loaded.base_dir.join(path.as_str()).display().to_string();
             }
         }
         Ok(s)

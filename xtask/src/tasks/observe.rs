@@ -217,6 +217,15 @@ pub fn run(args: Args) -> Result<()> {
             Some(b) => differences(b, scenario)?,
             None => Vec::new(),
         };
+        let model_paths = model_changes(&changes);
+        if !model_paths.is_empty() {
+            eprintln!(
+                "note: condition `{name}` differs from --base in the model itself ({}): a \
+                 diagnosis simulates these as part of the condition; to withhold them from it, \
+                 give as --base a scenario that has them",
+                model_paths.join(", ")
+            );
+        }
         conditions.push(ConditionSpec {
             name: name.clone(),
             description: format!(
@@ -244,4 +253,44 @@ pub fn run(args: Args) -> Result<()> {
     observations::load(&args.out)?;
     println!("wrote {} conditions to {}", groups.len(), args.out.display());
     Ok(())
+}
+
+/// The paths of `changes` that alter the model rather than the test (the contact law, material
+/// pairs, materials or particle templates).
+fn model_changes(changes: &[Change]) -> Vec<String> {
+    changes
+        .iter()
+        .filter_map(|c| match c {
+            Change::Set { path, .. }
+                if ["law", "pairs", "materials", "templates"]
+                    .iter()
+                    .any(|m| path == m || path.starts_with(&format!("{m}."))) =>
+            {
+                Some(path.clone())
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_changes_of_the_model_are_noted() {
+        let set = |path: &str| Change::Set { path: path.into(), value: ron::Value::Unit };
+        let changes = [
+            set("law.cohesion"),
+            set("pairs.maize-maize.cohesion_energy_density"),
+            set("rig.outlet_height"),
+            set("lawful.thing"),
+            set("templates"),
+            set("factory.region"),
+        ];
+        assert_eq!(
+            model_changes(&changes),
+            ["law.cohesion", "pairs.maize-maize.cohesion_energy_density", "templates"]
+        );
+    }
 }

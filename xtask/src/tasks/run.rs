@@ -1,11 +1,13 @@
 //! `cargo xtask run SCENARIO.ron [--threads N] [--out DIR] [--resume]`: one scenario.
 //!
 //! Shows a progress bar (simulated time of the maximum, bodies and spheres, contacts, ETA) and
-//! writes into `--out` (default `target/runs/<scenario name>`) `result.json`, `final.csv`,
-//! VTU snapshots at the scenario's interval and `checkpoint.cbor`; `--resume` continues from the
-//! checkpoint to the same final state, bit for bit, as an uninterrupted run.
+//! writes into `--out` (default `target/runs/<scenario name>`) `scenario.ron` (the scenario as
+//! run, standing alone: relative paths resolved), `result.json`, `final.csv`, VTU snapshots at
+//! the scenario's interval and `checkpoint.cbor`; `--resume` continues from the checkpoint to the
+//! same final state, bit for bit, as an uninterrupted run. With its `scenario.ron` an output
+//! directory is a finished measurement that `cargo xtask observe` reads as it stands.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use dem_integrator::scenario::{LoadedScenario, RunOptions, run_scenario};
@@ -43,6 +45,7 @@ pub fn run(args: Args) -> Result<()> {
         return Ok(());
     }
     let out = args.out.unwrap_or_else(|| PathBuf::from("target/runs").join(&loaded.scenario.name));
+    keep_scenario(&loaded, &args.scenario, &out)?;
     let options = RunOptions {
         threads: args.threads,
         out_dir: out.clone(),
@@ -69,4 +72,21 @@ pub fn run(args: Args) -> Result<()> {
     println!("{}", serde_json::to_string_pretty(&result)?);
     println!("results in {}", out.display());
     Ok(())
+}
+
+/// Writes the scenario as run into `out/scenario.ron`, unless it was read from that very file
+/// (a stored job or a cluster task runs its own `scenario.ron` into its own directory).
+fn keep_scenario(loaded: &LoadedScenario, source: &Path, out: &Path) -> Result<()> {
+    let target = out.join("scenario.ron");
+    let same_file = match (source.canonicalize(), target.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same_file {
+        return Ok(());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let text = crate::calibration::simulate::scenario_ron(&loaded.standalone())?;
+    let header = format!("// The scenario of this run, as read from {}.\n", source.display());
+    std::fs::write(&target, header + &text).with_context(|| format!("writing {}", target.display()))
 }
