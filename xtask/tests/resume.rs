@@ -6,28 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
-const SCENARIO: &str = r#"Scenario(
-    name: "resume-test",
-    seed: 1,
-    materials: [
-        (name: "grain", density: 1000.0, youngs_modulus: 5.0e6, poisson_ratio: 0.3),
-        (name: "steel", density: 7800.0, youngs_modulus: 2.0e11, poisson_ratio: 0.3),
-    ],
-    law: (law: "hertz-mindlin", rolling: epsd),
-    pairs: [
-        (a: "grain", b: "grain", restitution: 0.3, friction: 0.5, rolling_friction: 0.2),
-        (a: "grain", b: "steel", restitution: 0.5, friction: 0.5, rolling_friction: 0.2),
-    ],
-    templates: [(name: "ball", material: "grain", shape: Sphere(radius: 0.004))],
-    rig: Repose(
-        funnel: (top_diameter: 0.09, outlet_diameter: 0.04, cone_height: 0.03, outlet_tube_length: 0.01),
-        outlet_height: 0.06,
-        plate_diameter: 0.08,
-        wall_material: "steel",
-    ),
-    factory: (region: Disc(centre: (0.0, 0.0, 0.12), radius: 0.03), types: [(template: "ball")], count: 40),
-    time: (max_time: 0.6, settle_speed: 0.02, settle_duration: 0.05),
-)"#;
+mod common;
 
 fn config(dir: &Path) -> String {
     format!(
@@ -63,7 +42,8 @@ fn a_killed_calibration_resumes_without_recomputing() {
     let dir = std::env::temp_dir().join(format!("xtask-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir");
-    std::fs::write(dir.join("tiny.scenario.ron"), SCENARIO).expect("scenario");
+    let scenario = common::tiny_pour("resume-test", 1, "ball", "Sphere(radius: 0.004)");
+    std::fs::write(dir.join("tiny.scenario.ron"), scenario).expect("scenario");
     std::fs::write(dir.join("config.ron"), config(&dir)).expect("config");
     let out = dir.join("out");
     let command = || {

@@ -7,28 +7,7 @@ use std::process::Command;
 
 const CLUMP: &str = "x,y,z,r\n-2.0e-3,0,0,2.0e-3\n2.0e-3,0,0,2.0e-3\n";
 
-const SCENARIO: &str = r#"Scenario(
-    name: "run-observe-test",
-    seed: 5,
-    materials: [
-        (name: "grain", density: 1000.0, youngs_modulus: 5.0e6, poisson_ratio: 0.3),
-        (name: "steel", density: 7800.0, youngs_modulus: 2.0e11, poisson_ratio: 0.3),
-    ],
-    law: (law: "hertz-mindlin", rolling: epsd),
-    pairs: [
-        (a: "grain", b: "grain", restitution: 0.3, friction: 0.5, rolling_friction: 0.2),
-        (a: "grain", b: "steel", restitution: 0.5, friction: 0.5, rolling_friction: 0.2),
-    ],
-    templates: [(name: "pair", material: "grain", shape: Csv(path: "doublet.csv"))],
-    rig: Repose(
-        funnel: (top_diameter: 0.09, outlet_diameter: 0.04, cone_height: 0.03, outlet_tube_length: 0.01),
-        outlet_height: 0.06,
-        plate_diameter: 0.08,
-        wall_material: "steel",
-    ),
-    factory: (region: Disc(centre: (0.0, 0.0, 0.12), radius: 0.03), types: [(template: "pair")], count: 40),
-    time: (max_time: 0.6, settle_speed: 0.02, settle_duration: 0.05),
-)"#;
+mod common;
 
 fn xtask(args: &[&str], paths: &[&Path]) -> std::process::Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
@@ -53,7 +32,8 @@ fn a_run_directory_keeps_its_scenario_and_observe_reads_it_as_it_stands() {
     let source = dir.join("source");
     std::fs::create_dir_all(&source).expect("temp dir");
     std::fs::write(source.join("doublet.csv"), CLUMP).expect("clump");
-    std::fs::write(source.join("pile.ron"), SCENARIO).expect("scenario");
+    let scenario = common::tiny_pour("run-observe-test", 5, "pair", r#"Csv(path: "doublet.csv")"#);
+    std::fs::write(source.join("pile.ron"), scenario).expect("scenario");
     let out = dir.join("out");
 
     let run = xtask(&["run", "--threads", "1", "--out"], &[&out, &source.join("pile.ron")]);
