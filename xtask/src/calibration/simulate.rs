@@ -137,12 +137,19 @@ pub fn job(label: String, scenario: Scenario) -> Result<PileJob> {
 
 /// Writes a job's standalone scenario file into its store directory; returns its path.
 pub fn write_scenario_file(store: &Store, job: &PileJob) -> Result<PathBuf> {
-    let dir = store.dir(&job.key);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let path = dir.join("scenario.ron");
-    let text = scenario_ron(&job.scenario)?;
-    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    let path = store.dir(&job.key).join("scenario.ron");
+    write_scenario(&path, &job.scenario, "")?;
     Ok(path)
+}
+
+/// Writes `scenario` as a standalone RON file at `path` (its directory made if missing), after
+/// `header` (comment lines, or nothing).
+pub fn write_scenario(path: &Path, scenario: &Scenario, header: &str) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let text = header.to_owned() + &scenario_ron(scenario)?;
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
 /// A scenario as the RON text of its standalone file.

@@ -279,8 +279,7 @@ impl SlurmExecutor {
         std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
         let scenario = if half_step {
             let path = out.join("scenario-half-step.ron");
-            let text = simulate::scenario_ron(&simulate::half_step(&job.scenario))?;
-            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+            simulate::write_scenario(&path, &simulate::half_step(&job.scenario), "")?;
             path
         } else {
             let path = out.join("scenario.ron");

@@ -262,9 +262,10 @@ fn model_changes(changes: &[Change]) -> Vec<String> {
         .iter()
         .filter_map(|c| match c {
             Change::Set { path, .. }
-                if ["law", "pairs", "materials", "templates"]
-                    .iter()
-                    .any(|m| path == m || path.starts_with(&format!("{m}."))) =>
+                if ["law", "pairs", "materials", "templates"].iter().any(|m| {
+                    path.strip_prefix(m)
+                        .is_some_and(|rest| rest.is_empty() || rest.starts_with('.'))
+                }) =>
             {
                 Some(path.clone())
             }

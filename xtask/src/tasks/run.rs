@@ -85,8 +85,6 @@ fn keep_scenario(loaded: &LoadedScenario, source: &Path, out: &Path) -> Result<(
     if same_file {
         return Ok(());
     }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let text = crate::calibration::simulate::scenario_ron(&loaded.standalone())?;
     let header = format!("// The scenario of this run, as read from {}.\n", source.display());
-    std::fs::write(&target, header + &text).with_context(|| format!("writing {}", target.display()))
+    crate::calibration::simulate::write_scenario(&target, &loaded.standalone(), &header)
 }
