@@ -904,7 +904,7 @@ fn results_change_only_with_the_engine_revision() {
     // the new fingerprint here.
     assert_eq!(
         fingerprint(None, "hscm"),
-        (6, 4549, 17_022_921_867_928_573_144),
+        (7, 4549, 11_890_119_164_579_297_926),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -918,7 +918,7 @@ fn mixed_body_results_change_only_with_the_engine_revision() {
     // revision 4 2862170168020961086).
     assert_eq!(
         fingerprint_of("fingerprint-mixed.scenario.ron", 0.8, None, "mixed"),
-        (6, 66_120, 9_040_318_113_016_521_053),
+        (7, 66_120, 15_208_386_869_151_034_105),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -930,7 +930,7 @@ fn hertz_mindlin_results_change_only_with_the_engine_revision() {
     // the HSCM path, so they need a fingerprint of their own.
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
-        (6, 17_276, 7_201_998_360_194_508_353),
+        (7, 17_276, 13_027_634_254_560_249_618),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

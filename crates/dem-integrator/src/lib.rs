@@ -58,7 +58,11 @@
 /// different order, so results change by round-off.
 /// Revision 6: results carry the funnel's discharge ([`observe::Discharge`]); what is simulated is
 /// unchanged to the bit (the fingerprints' hashes stand), but revision-5 results lack it.
-pub const ENGINE_REVISION: u32 = 6;
+/// Revision 7: the free rotation of clumps takes a sub-rotation's sine and cosine from their
+/// small-angle series and the double-angle identities instead of libm, and renormalises the
+/// quaternion once a step instead of after each of its five sub-rotations (the `rotation`
+/// module; VALIDATION E15): the same scheme, different round-off.
+pub const ENGINE_REVISION: u32 = 7;
 
 mod checkpoint;
 pub mod decks;
