@@ -236,6 +236,10 @@ pub struct Incidence {
     /// sphere *i* lies in an earlier chunk: the j sides that the summation must gather. A pair
     /// within one chunk needs no entry, since its chunk's pass adds both sides itself.
     pub j_list: Vec<u32>,
+    /// The sphere *j* of each entry of `j_list`, so that the summation runs one flat loop over
+    /// the entries rather than a loop per sphere (most have none, the rest one to three, and
+    /// such short loops mispredict their exits).
+    pub j_sphere: Vec<u32>,
     /// Each pair's place in the compact j-side store, or [`NOT_CROSSING`].
     pub cross_slot: Vec<u32>,
     /// The number of crossing pairs whose sphere *i* comes before each sphere (length
@@ -281,14 +285,16 @@ impl Incidence {
         }
         let mut fill = j_start.clone();
         let mut j_list = vec![0u32; crossing as usize];
+        let mut j_sphere = vec![0u32; crossing as usize];
         for (&key, &slot) in keys.iter().zip(&cross_slot) {
             if slot != NOT_CROSSING {
-                let j = split_key(key).1 as usize;
-                j_list[fill[j] as usize] = slot;
-                fill[j] += 1;
+                let j = split_key(key).1;
+                let entry = fill[j as usize] as usize;
+                (j_list[entry], j_sphere[entry]) = (slot, j);
+                fill[j as usize] += 1;
             }
         }
-        Self { i_start, j_start, j_list, cross_slot, cross_start }
+        Self { i_start, j_start, j_list, j_sphere, cross_slot, cross_start }
     }
 }
 
@@ -357,5 +363,6 @@ mod tests {
         assert_eq!(inc.cross_start, vec![0, 1, 2, 2, 2]);
         assert_eq!(&inc.j_list[inc.j_start[2] as usize..inc.j_start[3] as usize], &[0, 1]);
         assert_eq!(inc.j_list.len(), 2);
+        assert_eq!(inc.j_sphere, vec![2, 2]);
     }
 }

@@ -1932,23 +1932,29 @@ fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
         near.resize(listed, NearPair::default());
     }
     let mut found = 0;
-    for i in spheres {
-        let pa = &inputs.pose[i];
-        let contacts = inputs.i_start[i] as usize..inputs.i_start[i + 1] as usize;
-        for (c, &key) in (contacts.start - pair0..).zip(&inputs.keys[contacts]) {
-            let j = split_key(key).1;
-            let pb = &inputs.pose[j as usize];
-            // Within the largest range of any law pair. The pair is written to the next slot
-            // whether or not, and the count grows only if: near and apart follow no pattern the
-            // branch predictor could learn.
-            let bound = pa.radius + pb.radius + inputs.max_range;
-            let is_near = (pb.position - pa.position).norm_squared() < bound * bound;
-            // (`found < listed` always; the `min` spares a bounds check.)
-            near[found.min(listed - 1)] = NearPair { i: i as u32, j, slot: c as u32 };
-            found += usize::from(is_near);
-            if !is_near && state.active[c] {
-                state.forget(inputs.cross_slot, c);
-            }
+    // One flat loop over the chunk's pairs, sphere i read from the key: a loop per sphere i
+    // (three or four pairs each) mispredicts its exit once a sphere.
+    let contacts = inputs.i_start[spheres.start] as usize..inputs.i_start[spheres.end] as usize;
+    for (c, &key) in (contacts.start - pair0..).zip(&inputs.keys[contacts]) {
+        let (i, j) = split_key(key);
+        let pa = &inputs.pose[i as usize];
+        let pb = &inputs.pose[j as usize];
+        // Within the largest range of any law pair. The pair is written to the next slot
+        // whether or not, and the count grows only if: near and apart follow no pattern the
+        // branch predictor could learn.
+        let bound = pa.radius + pb.radius + inputs.max_range;
+        let is_near = (pb.position - pa.position).norm_squared() < bound * bound;
+        // (`found < listed` always; the `min` spares a bounds check.)
+        near[found.min(listed - 1)] = NearPair { i, j, slot: c as u32 };
+        found += usize::from(is_near);
+        // Nor a branch on `is_near` here: the one left is on a touching pair coming apart, which
+        // is rare and so predicted. Written `!is_near && active[c]` (or with `&`), the compiler
+        // branched on `is_near` first, mispredicting about a third of the time; `black_box`
+        // keeps the flag a value (the sweep took a third less time on the settled sphere deck,
+        // VALIDATION E14).
+        let forget = u8::from(state.active[c]) & u8::from(!is_near);
+        if std::hint::black_box(forget) != 0 {
+            state.forget(inputs.cross_slot, c);
         }
     }
     // Zeroed up front: a sphere's sum receives j sides before its own pairs come.
@@ -2040,7 +2046,8 @@ fn wall_chunk_body<L: ContactLaw>(
 /// many of these loads (written by other chunks, mostly out of the near caches) can be in flight
 /// at once: inside the kick a profile put about a quarter of the pass's samples on them. Taking
 /// them out did not make the pass measurably faster on one thread (VALIDATION E14): its other
-/// loads then wait instead.
+/// loads then wait instead. The loop runs over the task's entries, not its spheres
+/// ([`Incidence::j_sphere`](crate::neighbour::Incidence)), in the same order.
 #[inline(always)]
 fn gather_jsides(
     shared: &BodyPassInputs<'_>,
@@ -2048,16 +2055,17 @@ fn gather_jsides(
     sums: &mut [(Vector3<f64>, Vector3<f64>)],
 ) {
     let (inc, jsides) = (shared.inc, shared.jsides);
-    for (s, (fs, ts)) in (first_sphere..).zip(sums.iter_mut()) {
-        for &ci in &inc.j_list[inc.j_start[s] as usize..inc.j_start[s + 1] as usize] {
-            // A pair that did not touch has a zero j side (`JSide::ZERO`, +0.0), and adding
-            // it changes no bit: these sums start at +0.0, so they are never −0.0, and
-            // x − 0.0 = x + 0.0 = x for every other x. Reading it costs less than the branch
-            // on `active` (a third of listed pairs touch, which the predictor cannot learn).
-            let f = &jsides[ci as usize];
-            *fs -= f.force;
-            *ts += f.torque;
-        }
+    let entries =
+        inc.j_start[first_sphere] as usize..inc.j_start[first_sphere + sums.len()] as usize;
+    for (&s, &ci) in inc.j_sphere[entries.clone()].iter().zip(&inc.j_list[entries]) {
+        // A pair that did not touch has a zero j side (`JSide::ZERO`, +0.0), and adding
+        // it changes no bit: these sums start at +0.0, so they are never −0.0, and
+        // x − 0.0 = x + 0.0 = x for every other x. Reading it costs less than the branch
+        // on `active` (a third of listed pairs touch, which the predictor cannot learn).
+        let f = &jsides[ci as usize];
+        let (fs, ts) = &mut sums[s as usize - first_sphere];
+        *fs -= f.force;
+        *ts += f.torque;
     }
 }
 
