@@ -60,16 +60,23 @@ struct Level {
     dims: [usize; 3],
     cell_start: Vec<u32>,
     members: Vec<u32>,
+    /// The members' spheres, in the same (cell) order: the candidates of a row of cells are
+    /// read in sequence rather than gathered from the sphere array.
+    member_spheres: Vec<GridSphere>,
 }
 
 impl Level {
+    /// The cell of `p`, clamped into the grid (a NaN coordinate gives cell 0).
+    ///
+    /// Truncation towards zero is the floor for every index it keeps: a negative quotient is
+    /// clamped to 0 either way, and `as` saturates and sends NaN to 0. (`f64::floor` is a libm
+    /// call in the portable build, three per sphere and level.)
     #[inline]
     fn coords(&self, p: &Vector3<f64>) -> [usize; 3] {
         let mut c = [0usize; 3];
         for k in 0..3 {
-            let f = ((p[k] - self.origin[k]) / self.cell).floor();
-            let max = (self.dims[k] - 1) as f64;
-            c[k] = if f.is_nan() { 0 } else { f.clamp(0.0, max) as usize };
+            let f = (p[k] - self.origin[k]) / self.cell;
+            c[k] = (f as i64).clamp(0, self.dims[k] as i64 - 1) as usize;
         }
         c
     }
@@ -108,6 +115,7 @@ impl Level {
             dims,
             cell_start: vec![0; dims[0] * dims[1] * dims[2] + 1],
             members: vec![0; ids.len()],
+            member_spheres: Vec::new(),
         };
         let cells: Vec<u32> = ids
             .iter()
@@ -124,6 +132,7 @@ impl Level {
             level.members[fill[c as usize] as usize] = id;
             fill[c as usize] += 1;
         }
+        level.member_spheres = level.members.iter().map(|&id| spheres[id as usize]).collect();
         level
     }
 }
@@ -173,11 +182,13 @@ pub fn find_pairs(spheres: &[GridSphere], margin: f64) -> Vec<u64> {
                             let xs = range(c[0], level.dims[0]);
                             let start = level.cell_start[row + xs.start()] as usize;
                             let end = level.cell_start[row + xs.end() + 1] as usize;
-                            for &j in &level.members[start..end] {
-                                if (b == a && j <= i) || spheres[j as usize].body == si.body {
+                            let candidates = level.members[start..end]
+                                .iter()
+                                .zip(&level.member_spheres[start..end]);
+                            for (&j, sj) in candidates {
+                                if (b == a && j <= i) || sj.body == si.body {
                                     continue;
                                 }
-                                let sj = &spheres[j as usize];
                                 let cutoff = si.radius + sj.radius + margin;
                                 if (sj.position - si.position).norm_squared() < cutoff * cutoff {
                                     out.push(pair_key(i, j));

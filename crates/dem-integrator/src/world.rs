@@ -387,9 +387,9 @@ pub struct World<L: ContactLaw> {
     pub(crate) wall_entries: Vec<Vec<WallEntry<L::History>>>,
     /// Last step's wall-contact buffers, reused so that the step allocates nothing.
     pub(crate) wall_spare: Vec<Vec<WallEntry<L::History>>>,
-    /// Each chunk's pairs found near this step, a scratch buffer kept so that the step
-    /// allocates nothing.
-    pub(crate) near_scratch: Vec<Vec<NearPair>>,
+    /// Each chunk's pairs found near this step and those come apart, scratch buffers kept so
+    /// that the step allocates nothing.
+    pub(crate) pair_scratch: Vec<PairScratch>,
     pub(crate) needs_rebuild: bool,
     pub(crate) time: f64,
     pub(crate) step: u64,
@@ -650,7 +650,7 @@ impl<L: ContactLaw> World<L> {
             chunks: vec![0],
             wall_entries: Vec::new(),
             wall_spare: Vec::new(),
-            near_scratch: Vec::new(),
+            pair_scratch: Vec::new(),
             needs_rebuild: true,
             time: 0.0,
             step: 0,
@@ -1010,7 +1010,7 @@ impl<L: ContactLaw> World<L> {
         let chunks = self.chunks.len() - 1;
         self.wall_entries.resize_with(chunks, Vec::new);
         self.wall_spare.resize_with(chunks, Vec::new);
-        self.near_scratch.resize_with(chunks, Vec::new);
+        self.pair_scratch.resize_with(chunks, PairScratch::default);
         self.contact_forces.resize(self.incidence.j_list.len(), JSide::ZERO);
         self.active.resize(self.keys.len(), false);
         self.sphere_sums.resize(self.pose.len(), (Vector3::zeros(), Vector3::zeros()));
@@ -1042,9 +1042,9 @@ impl<L: ContactLaw> World<L> {
             .zip(active)
             .zip(sums)
             .zip(self.wall_entries.par_iter_mut().zip(self.wall_spare.par_iter_mut()))
-            .zip(self.near_scratch.par_iter_mut())
+            .zip(self.pair_scratch.par_iter_mut())
             .enumerate()
-            .map(|(c, (((((histories, jsides), active), sums), (entries, spare)), near))| {
+            .map(|(c, (((((histories, jsides), active), sums), (entries, spare)), scratch))| {
                 let spheres = bounds[c]..bounds[c + 1];
                 let state = PairState {
                     first: pair_bounds[c],
@@ -1053,7 +1053,8 @@ impl<L: ContactLaw> World<L> {
                     jsides,
                     active,
                 };
-                let pairs = PairSlices { state, near };
+                let pairs =
+                    PairSlices { state, near: &mut scratch.near, apart: &mut scratch.apart };
                 let touching = pair_chunk(&shared, spheres.clone(), pairs, sums);
                 // Last step's contacts move to the spare buffer and are looked up there.
                 std::mem::swap(entries, spare);
@@ -1713,6 +1714,15 @@ struct PairSlices<'a, H> {
     state: PairState<'a, H>,
     /// Scratch for the pairs found near.
     near: &'a mut Vec<NearPair>,
+    /// Scratch for the slots of the pairs that touched and are now apart.
+    apart: &'a mut Vec<u32>,
+}
+
+/// A chunk's scratch buffers of the force pass, kept so that the step allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PairScratch {
+    near: Vec<NearPair>,
+    apart: Vec<u32>,
 }
 
 /// One chunk's share of the per-pair arrays, which start at pair `first`, and of the compact
@@ -1862,20 +1872,24 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
                 state.forget(inputs.cross_slot, c);
             }
         }
-        *group = within;
-        if group.len == 0 {
+        if within.len == 0 {
             return 0;
         }
+        // The empty lanes repeat the first pair, as the caller's do.
+        for k in within.len..LANES {
+            (within.i[k], within.j[k], within.slot[k]) = (within.i[0], within.j[0], within.slot[0]);
+        }
+        *group = within;
     }
-    // A short group (the chunk's last) repeats its first pair in the empty lanes, whose
-    // results are dropped.
-    let mut full = *group;
-    for k in group.len..LANES {
-        (full.i[k], full.j[k], full.slot[k]) = (group.i[0], group.j[0], group.slot[0]);
+    let pairs = std::array::from_fn(|k| pair_of(group.i[k], group.j[k]));
+    let kinematics = group_kinematics(arch, group, inputs.pose, inputs.motion, inputs.dt);
+    // Copied lane by lane into place: built by `array::from_fn`, the array went through a
+    // temporary that was read back wider than its lanes were written (a store-forwarding
+    // stall per group).
+    let mut lane_histories = [L::History::default(); LANES];
+    for (history, &c) in lane_histories.iter_mut().zip(&group.slot) {
+        *history = state.histories[c];
     }
-    let pairs = std::array::from_fn(|k| pair_of(full.i[k], full.j[k]));
-    let kinematics = group_kinematics(arch, &full, inputs.pose, inputs.motion, inputs.dt);
-    let mut lane_histories = std::array::from_fn(|k| state.histories[full.slot[k]]);
     let forces = inputs.law.force_lanes(pairs, &kinematics, &mut lane_histories).to_array();
     for (k, f) in forces.iter().enumerate().take(group.len) {
         let c = group.slot[k];
@@ -1904,6 +1918,45 @@ pub(crate) struct NearPair {
     slot: u32,
 }
 
+/// The first sweep of [`pair_chunk_body`] over a chunk's listed pairs (`keys`, with their
+/// touch flags `active`): writes the pairs within reach (of the largest range) to the front of
+/// `near` and the pairs that touched and are now apart to the front of `apart` (their places
+/// in `keys`), and returns both counts. Both buffers hold at least `keys.len()` entries.
+///
+/// One flat loop with no branch but its own: a loop per sphere i (three or four pairs each)
+/// mispredicts its exit once a sphere, and near and apart follow no pattern the predictor could
+/// learn, so every pair is written to the next slot of both lists and the counts grow only if.
+/// (Written `!is_near && active[c]`, the compiler branched on `is_near`, mispredicting about a
+/// third of the time; a forget flag kept a value with `black_box` went through memory every
+/// pair.) Its own function, with what it reads passed in, so that the loop holds its values in
+/// registers instead of reloading them from the enclosing pass's spills (VALIDATION E14).
+#[inline(always)]
+fn sweep_pairs(
+    pose: &[SpherePose],
+    keys: &[u64],
+    active: &[bool],
+    max_range: f64,
+    (near, apart): (&mut [NearPair], &mut [u32]),
+) -> (usize, usize) {
+    let last = keys.len().saturating_sub(1);
+    let (near, apart) = (&mut near[..keys.len()], &mut apart[..keys.len()]);
+    let mut found = 0;
+    let mut came_apart = 0;
+    for (c, (&key, &was_active)) in keys.iter().zip(active).enumerate() {
+        let (i, j) = split_key(key);
+        let pa = &pose[i as usize];
+        let pb = &pose[j as usize];
+        let bound = pa.radius + pb.radius + max_range;
+        let is_near = (pb.position - pa.position).norm_squared() < bound * bound;
+        // (`found <= c <= last` always; the `min` spares a bounds check.)
+        near[found.min(last)] = NearPair { i, j, slot: c as u32 };
+        found += usize::from(is_near);
+        apart[came_apart.min(last)] = c as u32;
+        came_apart += usize::from(was_active & !is_near);
+    }
+    (found, came_apart)
+}
+
 /// Sphere–sphere forces of the pairs whose sphere *i* is in `spheres`, in key order: the i side
 /// summed into `sums` (one entry per sphere of the chunk), the j side too when sphere j is in
 /// the chunk, and stored with the pair when it is not. Returns the number of touching pairs.
@@ -1923,48 +1976,47 @@ fn pair_chunk_body<L: ContactLaw, A: LaneArch>(
     pairs: PairSlices<'_, L::History>,
     sums: &mut [(Vector3<f64>, Vector3<f64>)],
 ) -> usize {
-    let PairSlices { mut state, near } = pairs;
+    let PairSlices { mut state, near, apart } = pairs;
     let pair0 = state.first;
     let first_sphere = spheres.start;
-    let listed = inputs.i_start[spheres.end] as usize - inputs.i_start[spheres.start] as usize;
+    let contacts = inputs.i_start[spheres.start] as usize..inputs.i_start[spheres.end] as usize;
+    let local = contacts.start - pair0..contacts.end - pair0;
     // Grown, never cleared: the sweep writes every slot it then reads.
+    let listed = contacts.len();
     if near.len() < listed {
         near.resize(listed, NearPair::default());
     }
-    let mut found = 0;
-    // One flat loop over the chunk's pairs, sphere i read from the key: a loop per sphere i
-    // (three or four pairs each) mispredicts its exit once a sphere.
-    let contacts = inputs.i_start[spheres.start] as usize..inputs.i_start[spheres.end] as usize;
-    for (c, &key) in (contacts.start - pair0..).zip(&inputs.keys[contacts]) {
-        let (i, j) = split_key(key);
-        let pa = &inputs.pose[i as usize];
-        let pb = &inputs.pose[j as usize];
-        // Within the largest range of any law pair. The pair is written to the next slot
-        // whether or not, and the count grows only if: near and apart follow no pattern the
-        // branch predictor could learn.
-        let bound = pa.radius + pb.radius + inputs.max_range;
-        let is_near = (pb.position - pa.position).norm_squared() < bound * bound;
-        // (`found < listed` always; the `min` spares a bounds check.)
-        near[found.min(listed - 1)] = NearPair { i, j, slot: c as u32 };
-        found += usize::from(is_near);
-        // Nor a branch on `is_near` here: the one left is on a touching pair coming apart, which
-        // is rare and so predicted. Written `!is_near && active[c]` (or with `&`), the compiler
-        // branched on `is_near` first, mispredicting about a third of the time; `black_box`
-        // keeps the flag a value (the sweep took a third less time on the settled sphere deck,
-        // VALIDATION E14).
-        let forget = u8::from(state.active[c]) & u8::from(!is_near);
-        if std::hint::black_box(forget) != 0 {
-            state.forget(inputs.cross_slot, c);
-        }
+    if apart.len() < listed {
+        apart.resize(listed, 0);
+    }
+    let (found, came_apart) = sweep_pairs(
+        inputs.pose,
+        &inputs.keys[contacts],
+        &state.active[local.clone()],
+        inputs.max_range,
+        (near.as_mut_slice(), apart.as_mut_slice()),
+    );
+    // The sweep counts the pairs from the chunk's first, the per-pair arrays from `pair0`.
+    let offset = local.start;
+    // Disjoint from the near pairs, so forgetting first changes nothing the evaluation reads.
+    for &c in &apart[..came_apart] {
+        state.forget(inputs.cross_slot, c as usize + offset);
     }
     // Zeroed up front: a sphere's sum receives j sides before its own pairs come.
     sums.fill((Vector3::zeros(), Vector3::zeros()));
     let mut touching = 0;
     for run in near[..found].chunks(LANES) {
-        let mut group = LaneGroup { len: run.len(), ..LaneGroup::default() };
-        for (k, p) in run.iter().enumerate() {
-            (group.i[k], group.j[k], group.slot[k]) = (p.i as usize, p.j as usize, p.slot as usize);
-        }
+        // A short group (the chunk's last) repeats its first pair in the empty lanes, whose
+        // results are dropped. Built whole here, as values: copied after its lanes were
+        // stored one by one, the group was read back wider than it was written, which the
+        // store buffer cannot forward (a stall per group).
+        let lane = |k: usize| run[if k < run.len() { k } else { 0 }];
+        let mut group = LaneGroup {
+            len: run.len(),
+            i: std::array::from_fn(|k| lane(k).i as usize),
+            j: std::array::from_fn(|k| lane(k).j as usize),
+            slot: std::array::from_fn(|k| lane(k).slot as usize + offset),
+        };
         touching += evaluate_group(arch, inputs, &mut group, &mut state, sums, first_sphere);
     }
     touching
