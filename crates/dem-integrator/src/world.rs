@@ -2294,6 +2294,11 @@ fn body_chunk_body(shared: &BodyPassInputs<'_>, task: BodyTask<'_>) -> Advanced 
     }
     let mut found = Advanced::NOTHING;
     for (k, ((d, load), b)) in dynamics.iter_mut().zip(loads.iter_mut()).zip(bodies).enumerate() {
+        if finishes && advances && !b.rotates {
+            let at = Placement { index: first_body + k, first_sphere };
+            finish_and_advance_sphere(shared, b, d, at, (pose, motion, sums), &mut found);
+            continue;
+        }
         let current = if finishes {
             let fresh = finish_body(shared, b, d, pose, sums, first_sphere);
             if !advances {
@@ -2309,6 +2314,57 @@ fn body_chunk_body(shared: &BodyPassInputs<'_>, task: BodyTask<'_>) -> Advanced 
         }
     }
     found
+}
+
+/// [`finish_body`] and then [`advance_body`] for a body of one sphere at its centre (one that
+/// does not rotate), with the same operations in the same order, so the same bits: only what
+/// such a body needs, with no loop over its spheres and no test of `rotates` inside, so that
+/// fewer instructions per body leave room for more bodies in flight (the pass waits on each
+/// body's chain of dependent additions from its force sum to its health check).
+#[inline(always)]
+fn finish_and_advance_sphere(
+    shared: &BodyPassInputs<'_>,
+    b: &BodyStatic,
+    d: &mut BodyDynamics,
+    at: Placement,
+    (pose, motion, sums): (&mut [SpherePose], &mut [SphereMotion], &[(Vector3<f64>, Vector3<f64>)]),
+    found: &mut Advanced,
+) {
+    let s = b.first_sphere as usize - at.first_sphere;
+    let (fs, ts) = sums[s];
+    // `0 + x`, as the sum over a body's spheres starts (it differs from `x` for −0.0).
+    let mut force = Vector3::zeros() + fs;
+    let mut torque = Vector3::zeros() + ts;
+    force += shared.gravity * b.mass;
+    if shared.damping > 0.0 {
+        force -= d.velocity * (shared.damping * b.mass);
+        torque -= d.angular_momentum * shared.damping;
+    }
+    let dt = shared.dt;
+    let half = 0.5 * dt;
+    let kick = force * (b.inverse_mass * half);
+    let turn = torque * half;
+    d.velocity += kick;
+    d.angular_momentum += turn;
+    d.velocity += kick;
+    d.angular_momentum += turn;
+    d.position += d.velocity * dt;
+    let omega = d.angular_momentum * b.inverse_moments.x;
+    found.sunk |= d.position.z < shared.sink;
+    if found.bad.is_none() {
+        let lanes = d.position + d.velocity + d.angular_momentum;
+        if !(lanes.x + lanes.y + lanes.z).is_finite() {
+            found.bad = Some((at.index, true));
+        } else if d.position.z >= shared.sink && !inside(&shared.domain, &d.position) {
+            found.bad = Some((at.index, false));
+        }
+    }
+    let (p, m) = (&mut pose[s], &mut motion[s]);
+    p.position = d.position;
+    m.velocity = d.velocity;
+    m.angular_velocity = omega;
+    let reference = &shared.refs[b.first_sphere as usize];
+    found.max_disp2 = found.max_disp2.max((p.position - reference).norm_squared());
 }
 
 /// Where a body sits in the arrays of a body task.
