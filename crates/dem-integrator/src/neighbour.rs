@@ -118,7 +118,8 @@ impl Level {
             member_spheres: Vec::new(),
         };
         let cells: Vec<u32> = ids
-            .iter()
+            .par_iter()
+            .with_min_len(BUILD_CHUNK)
             .map(|&id| level.index(level.coords(&spheres[id as usize].position)) as u32)
             .collect();
         for &c in &cells {
@@ -132,7 +133,12 @@ impl Level {
             level.members[fill[c as usize] as usize] = id;
             fill[c as usize] += 1;
         }
-        level.member_spheres = level.members.iter().map(|&id| spheres[id as usize]).collect();
+        level.member_spheres = level
+            .members
+            .par_iter()
+            .with_min_len(BUILD_CHUNK)
+            .map(|&id| spheres[id as usize])
+            .collect();
         level
     }
 }
@@ -213,21 +219,35 @@ pub fn find_pairs(spheres: &[GridSphere], margin: f64) -> Vec<u64> {
 
 /// Merges the new sorted keys with the old sorted keys and their histories: surviving pairs keep
 /// their history, new pairs start from `H::default()`.
-pub fn merge_histories<H: Copy + Default>(old_keys: &[u64], old: &[H], new_keys: &[u64]) -> Vec<H> {
-    let mut out = Vec::with_capacity(new_keys.len());
-    let mut k = 0;
-    for &key in new_keys {
-        while k < old_keys.len() && old_keys[k] < key {
-            k += 1;
-        }
-        if k < old_keys.len() && old_keys[k] == key {
-            out.push(old[k]);
-        } else {
-            out.push(H::default());
-        }
-    }
+///
+/// In parallel over fixed blocks of the new keys, each starting its walk through the old keys
+/// where its first key would go: the result is the same on any number of threads (on two, the
+/// serial merge kept the neighbour rebuild from scaling).
+pub fn merge_histories<H: Copy + Default + Send + Sync>(
+    old_keys: &[u64],
+    old: &[H],
+    new_keys: &[u64],
+) -> Vec<H> {
+    let mut out = vec![H::default(); new_keys.len()];
+    out.par_chunks_mut(MERGE_BLOCK).zip(new_keys.par_chunks(MERGE_BLOCK)).for_each(
+        |(out, new_keys)| {
+            let mut k =
+                new_keys.first().map_or(0, |&first| old_keys.partition_point(|&o| o < first));
+            for (slot, &key) in out.iter_mut().zip(new_keys) {
+                while k < old_keys.len() && old_keys[k] < key {
+                    k += 1;
+                }
+                if k < old_keys.len() && old_keys[k] == key {
+                    *slot = old[k];
+                }
+            }
+        },
+    );
     out
 }
+
+/// New keys per parallel task of [`merge_histories`].
+const MERGE_BLOCK: usize = 4096;
 
 /// For each sphere, where its contacts are: as sphere *i*, the contiguous range
 /// `i_start[s]..i_start[s + 1]` of the sorted list; as sphere *j*, only for the pairs that cross

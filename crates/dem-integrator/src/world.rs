@@ -1078,8 +1078,9 @@ impl<L: ContactLaw> World<L> {
         let margin = self.config.skin + self.max_range;
         let grid: Vec<GridSphere> = self
             .pose
-            .iter()
+            .par_iter()
             .zip(&self.motion)
+            .with_min_len(1024)
             .map(|(p, m)| GridSphere { position: p.position, radius: p.radius, body: m.body })
             .collect();
         let keys = neighbour::find_pairs(&grid, margin);
@@ -1115,7 +1116,8 @@ impl<L: ContactLaw> World<L> {
             w.offset_at_build = w.offset;
         }
         self.reference_positions.clear();
-        self.reference_positions.extend(self.pose.iter().map(|k| k.position));
+        self.reference_positions
+            .par_extend(self.pose.par_iter().with_min_len(1024).map(|k| k.position));
         self.needs_rebuild = false;
         self.rebuilds += 1;
     }
@@ -1127,7 +1129,7 @@ impl<L: ContactLaw> World<L> {
         self.contact_forces.resize(self.incidence.j_list.len(), JSide::ZERO);
         let fresh = L::History::default();
         self.active.clear();
-        self.active.extend(self.histories.iter().map(|h| *h != fresh));
+        self.active.par_extend(self.histories.par_iter().with_min_len(4096).map(|h| *h != fresh));
     }
 
     /// Removes bodies whose centre fell below the sink, keeping the order of the rest. Called
@@ -2296,7 +2298,7 @@ fn body_chunk_body(shared: &BodyPassInputs<'_>, task: BodyTask<'_>) -> Advanced 
     for (k, ((d, load), b)) in dynamics.iter_mut().zip(loads.iter_mut()).zip(bodies).enumerate() {
         if finishes && advances && !b.rotates {
             let at = Placement { index: first_body + k, first_sphere };
-            finish_and_advance_sphere(shared, b, d, at, (pose, motion, sums), &mut found);
+            finish_and_advance_sphere(shared, b, d, at, pose, motion, sums, &mut found);
             continue;
         }
         let current = if finishes {
@@ -2321,13 +2323,16 @@ fn body_chunk_body(shared: &BodyPassInputs<'_>, task: BodyTask<'_>) -> Advanced 
 /// such a body needs, with no loop over its spheres and no test of `rotates` inside, so that
 /// fewer instructions per body leave room for more bodies in flight (the pass waits on each
 /// body's chain of dependent additions from its force sum to its health check).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn finish_and_advance_sphere(
     shared: &BodyPassInputs<'_>,
     b: &BodyStatic,
     d: &mut BodyDynamics,
     at: Placement,
-    (pose, motion, sums): (&mut [SpherePose], &mut [SphereMotion], &[(Vector3<f64>, Vector3<f64>)]),
+    pose: &mut [SpherePose],
+    motion: &mut [SphereMotion],
+    sums: &[(Vector3<f64>, Vector3<f64>)],
     found: &mut Advanced,
 ) {
     let s = b.first_sphere as usize - at.first_sphere;
