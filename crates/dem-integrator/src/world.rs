@@ -1036,14 +1036,23 @@ impl<L: ContactLaw> World<L> {
         let jsides = split_mut(&mut self.contact_forces, &cross_bounds);
         let active = split_mut(&mut self.active, &pair_bounds);
         let sums = split_mut(&mut self.sphere_sums, bounds);
-        let (work, touching) = histories
-            .into_par_iter()
+        // Each chunk's share, in chunk order; then handed out heaviest first (by listed pairs),
+        // so that the last pieces the threads share are light ones. The order of the pieces
+        // changes no bit: each writes only its own slices, and the totals are folded in chunk
+        // order below.
+        let mut pieces: Vec<_> = histories
+            .into_iter()
             .zip(jsides)
             .zip(active)
             .zip(sums)
-            .zip(self.wall_entries.par_iter_mut().zip(self.wall_spare.par_iter_mut()))
-            .zip(self.pair_scratch.par_iter_mut())
+            .zip(self.wall_entries.iter_mut().zip(self.wall_spare.iter_mut()))
+            .zip(self.pair_scratch.iter_mut())
             .enumerate()
+            .collect();
+        pieces.sort_by_key(|(c, _)| std::cmp::Reverse(pair_bounds[c + 1] - pair_bounds[*c]));
+        let mut totals = pieces
+            .into_par_iter()
+            .with_max_len(1)
             .map(|(c, (((((histories, jsides), active), sums), (entries, spare)), scratch))| {
                 let spheres = bounds[c]..bounds[c + 1];
                 let state = PairState {
@@ -1060,11 +1069,12 @@ impl<L: ContactLaw> World<L> {
                 std::mem::swap(entries, spare);
                 entries.clear();
                 let (work, wall_touching) = wall_chunk(&shared, spheres, spare, entries, sums);
-                (work, touching + wall_touching)
+                (c, work, touching + wall_touching)
             })
-            .collect::<Vec<(f64, usize)>>()
-            .into_iter()
-            .fold((0.0, 0), |(w, t), (cw, ct)| (w + cw, t + ct));
+            .collect::<Vec<(usize, f64, usize)>>();
+        totals.sort_unstable_by_key(|&(c, _, _)| c);
+        let (work, touching) =
+            totals.into_iter().fold((0.0, 0), |(w, t), (_, cw, ct)| (w + cw, t + ct));
         self.touching = touching;
         work
     }
