@@ -2365,21 +2365,44 @@ fn finish_and_advance_sphere(
     d.angular_momentum += turn;
     d.position += d.velocity * dt;
     let omega = d.angular_momentum * b.inverse_moments.x;
+    check_health(shared, d, at.index, found);
+    let first = b.first_sphere as usize;
+    place_centre_sphere(shared, d, omega, (first, at.first_sphere), (pose, motion), found);
+}
+
+/// The health check of a body just advanced, recorded in `found`: whether it sank, and the
+/// first body not finite or out of the domain.
+#[inline(always)]
+fn check_health(shared: &BodyPassInputs<'_>, d: &BodyDynamics, index: usize, found: &mut Advanced) {
     found.sunk |= d.position.z < shared.sink;
     if found.bad.is_none() {
+        // Any NaN or infinity makes the sum non-finite; three lanes, two adds deep, rather
+        // than a chain of eight dependent additions per body.
         let lanes = d.position + d.velocity + d.angular_momentum;
         if !(lanes.x + lanes.y + lanes.z).is_finite() {
-            found.bad = Some((at.index, true));
+            found.bad = Some((index, true));
         } else if d.position.z >= shared.sink && !inside(&shared.domain, &d.position) {
-            found.bad = Some((at.index, false));
+            found.bad = Some((index, false));
         }
     }
-    let (p, m) = (&mut pose[s], &mut motion[s]);
+}
+
+/// Places the one sphere of a body at its centre (global sphere `first`; `pose` and `motion`
+/// start at global sphere `first_sphere`) and records its displacement since the last build.
+#[inline(always)]
+fn place_centre_sphere(
+    shared: &BodyPassInputs<'_>,
+    d: &BodyDynamics,
+    omega: Vector3<f64>,
+    (first, first_sphere): (usize, usize),
+    (pose, motion): (&mut [SpherePose], &mut [SphereMotion]),
+    found: &mut Advanced,
+) {
+    let (p, m) = (&mut pose[first - first_sphere], &mut motion[first - first_sphere]);
     p.position = d.position;
     m.velocity = d.velocity;
     m.angular_velocity = omega;
-    let reference = &shared.refs[b.first_sphere as usize];
-    found.max_disp2 = found.max_disp2.max((p.position - reference).norm_squared());
+    found.max_disp2 = found.max_disp2.max((p.position - shared.refs[first]).norm_squared());
 }
 
 /// Where a body sits in the arrays of a body task.
@@ -2416,26 +2439,12 @@ fn advance_body(
         free_rotation(&mut d.orientation, &d.angular_momentum, &b.inverse_moments, dt);
     }
     let omega = d.angular_velocity(b);
-    found.sunk |= d.position.z < shared.sink;
-    if found.bad.is_none() {
-        // Any NaN or infinity makes the sum non-finite; three lanes, two adds deep, rather
-        // than a chain of eight dependent additions per body.
-        let lanes = d.position + d.velocity + d.angular_momentum;
-        if !(lanes.x + lanes.y + lanes.z).is_finite() {
-            found.bad = Some((index, true));
-        } else if d.position.z >= shared.sink && !inside(&shared.domain, &d.position) {
-            found.bad = Some((index, false));
-        }
-    }
+    check_health(shared, d, index, found);
     let first = b.first_sphere as usize;
     if !b.rotates {
         // One sphere at the centre (`ParticleTemplate::is_single_sphere`): its static record,
         // 40 bytes, need not be read.
-        let (p, m) = (&mut pose[first - first_sphere], &mut motion[first - first_sphere]);
-        p.position = d.position;
-        m.velocity = d.velocity;
-        m.angular_velocity = omega;
-        found.max_disp2 = found.max_disp2.max((p.position - shared.refs[first]).norm_squared());
+        place_centre_sphere(shared, d, omega, (first, first_sphere), (pose, motion), found);
         return;
     }
     for s in first..first + b.sphere_count as usize {
