@@ -7,30 +7,16 @@
 //! optimisation that must not change results be checked bit for bit; the cached warm-up lets
 //! `valgrind --tool=callgrind` look at a dense pile without simulating the pour under it.
 
-use std::hash::{Hash, Hasher};
 use std::time::Instant;
 
 use dem_contact::{ContactLaw, LawVisitor};
-use dem_integrator::{World, decks, with_threads};
+use dem_integrator::{decks, with_threads};
 
 struct Profile {
     n: u64,
     clumps: bool,
     warm: u64,
     steps: u64,
-}
-
-/// A hash of every body's position, velocity and angular momentum bits.
-fn state_hash<L: ContactLaw>(world: &World<L>) -> u64 {
-    let mut hasher = std::collections::hash_map::DefaultHasher::new();
-    for b in world.bodies() {
-        for v in [b.position(), b.velocity(), b.angular_momentum()] {
-            for x in v.iter() {
-                x.to_bits().hash(&mut hasher);
-            }
-        }
-    }
-    hasher.finish()
 }
 
 impl LawVisitor for Profile {
@@ -69,7 +55,7 @@ impl LawVisitor for Profile {
             world.neighbour_pairs(),
             world.contacts(),
             world.rebuilds(),
-            state_hash(&world)
+            world.state_hash()
         );
         println!("{:?}", world.timings());
         Ok(())

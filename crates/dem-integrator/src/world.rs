@@ -14,12 +14,19 @@ use crate::neighbour::{self, GridSphere, Incidence, split_key};
 use crate::rotation::{angular_velocity as omega_from, free_rotation};
 use crate::template::ParticleTemplate;
 
-/// Bodies per parallel task of the two per-body passes (the kicks, drift and summation). Any split
-/// gives the same bits there, since every body is advanced on its own and the passes' reductions
-/// (the largest displacement, the first bad body) do not depend on order; so these tasks are
-/// smaller than the force pass's chunks, and two threads share them more evenly (20 000 bodies
-/// make 79 tasks, against 20 chunks).
-const BODY_TASK: usize = 256;
+/// Spheres per parallel task of the two per-body passes (the kicks, drift and summation): a task
+/// ends at the first body that starts at or after a multiple of this ([`World::body_task_bounds`]).
+/// Any split gives the same bits there, since every body is advanced on its own and the passes'
+/// reductions (the largest displacement, the first bad body) do not depend on order; so these
+/// tasks are smaller than the force pass's chunks, and each is a piece of its own for the
+/// threads to share (`with_max_len(1)`). They are counted in spheres, not bodies, because a
+/// body's cost grows with its spheres: 20 000 single spheres make 79 tasks, 3000 seven-sphere
+/// clumps 83. Counted in bodies (256 each), the clumps made 12 tasks of about 50 µs each on one
+/// thread, which rayon handed out several at a time; the two threads' idle times at the ends
+/// of the passes then summed to 1.1–1.5 s over the clump deck's 20 000 steps, against
+/// 0.22–0.33 s now (VALIDATION E16). The extra tasks cost 0.8 % more instructions on one thread
+/// (callgrind).
+const BODY_TASK_SPHERES: usize = 256;
 
 /// The body bounds of chunks of at least `target` spheres ([`WorldConfig::chunk_spheres`]),
 /// made greedily from the first body (only the last chunk may hold fewer): the first body of
@@ -932,7 +939,9 @@ impl<L: ContactLaw> World<L> {
     /// The per-body passes: the finish of a step, the advance of the next, or both in turn for
     /// each body, as `kind` says.
     fn body_pass(&mut self, kind: BodyPassKind) -> Advanced {
-        let task_spheres = self.sphere_bounds_of((0..self.bodies.len()).step_by(BODY_TASK));
+        let task_bodies = self.body_task_bounds();
+        let task_spheres =
+            self.sphere_bounds_of(task_bodies[..task_bodies.len() - 1].iter().copied());
         self.sphere_sums.resize(self.pose.len(), (Vector3::zeros(), Vector3::zeros()));
         let pose_tasks = split_mut(&mut self.pose, &task_spheres);
         let motion_tasks = split_mut(&mut self.motion, &task_spheres);
@@ -950,15 +959,16 @@ impl<L: ContactLaw> World<L> {
             kind,
         };
         let bodies = &self.bodies;
-        self.dynamics
-            .par_chunks_mut(BODY_TASK)
-            .zip(self.loads.par_chunks_mut(BODY_TASK))
+        split_mut(&mut self.dynamics, &task_bodies)
+            .into_par_iter()
+            .zip(split_mut(&mut self.loads, &task_bodies))
             .zip(pose_tasks)
             .zip(motion_tasks)
             .zip(sum_tasks)
             .enumerate()
+            .with_max_len(1)
             .map(|(t, ((((dynamics, loads), pose), motion), sums))| {
-                let first = t * BODY_TASK;
+                let first = task_bodies[t];
                 let task = BodyTask {
                     first_body: first,
                     first_sphere: task_spheres[t],
@@ -972,6 +982,26 @@ impl<L: ContactLaw> World<L> {
                 body_chunk(&shared, task)
             })
             .reduce(|| Advanced::NOTHING, Advanced::merge)
+    }
+
+    /// The body bounds of the per-body passes' tasks: the first body of each task, then the body
+    /// count. A task ends at the first body that starts at or after a multiple of
+    /// [`BODY_TASK_SPHERES`]; the bounds are found by bisection on the bodies' first spheres (a
+    /// few dozen searches, not a walk over every body each step). No bodies, no task.
+    fn body_task_bounds(&self) -> Vec<usize> {
+        let n = self.bodies.len();
+        if n == 0 {
+            return vec![0];
+        }
+        let mut bounds = vec![0];
+        for start in (BODY_TASK_SPHERES..self.spheres.len()).step_by(BODY_TASK_SPHERES) {
+            let b = self.bodies.partition_point(|b| (b.first_sphere as usize) < start);
+            if b > bounds[bounds.len() - 1] && b < n {
+                bounds.push(b);
+            }
+        }
+        bounds.push(n);
+        bounds
     }
 
     /// First sphere of every body chunk, and the sphere count at the end.
@@ -1299,6 +1329,24 @@ impl<L: ContactLaw> World<L> {
         self.energy_reference = now;
         self.energy_brought_in = 0.0;
         Ok(())
+    }
+
+    /// A hash of the bits of every body's position, velocity and angular momentum, in body
+    /// order: equal for two worlds in the same state bit for bit, and almost surely different
+    /// otherwise. For comparing runs of one build (one thread against two, a resumed run against
+    /// an uninterrupted one); the hasher is the standard library's, which may change between
+    /// Rust releases, so a hash is not a record to keep across toolchains.
+    pub fn state_hash(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut hasher = std::collections::hash_map::DefaultHasher::new();
+        for d in &self.dynamics {
+            for v in [d.position, d.velocity, d.angular_momentum] {
+                for x in v.iter() {
+                    x.to_bits().hash(&mut hasher);
+                }
+            }
+        }
+        hasher.finish()
     }
 
     /// Kinetic energy, translational plus rotational (J), summed in body order.

@@ -11,6 +11,11 @@
 //! host's speed drifts by several per cent within minutes (VALIDATION E14), and a drift slows
 //! both codes of an alternating pair alike.
 //!
+//! `--scaling` measures the step from one thread to `--threads` the same way: every repeat runs
+//! the deck on one thread and on `--threads`, in alternating order, and prints the median of the
+//! pairs' wall-time ratios (`speedup_vs_one_thread`) and whether every run ended in the same
+//! state, bit for bit (`same_bits`; the engine's determinism across thread counts).
+//!
 //! `--study-scale` builds the study's full-scale system instead (8000 hollow straws of 180
 //! spheres and 152 films of 100) and reports its peak memory, dispersed, or with `--dense` as
 //! a settled bed (a tile settled in a box and repeated side by side, see
@@ -56,6 +61,11 @@ pub struct Args {
     /// `runs`.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     repeats: u32,
+    /// Also run the deck on one thread beside every `--threads` run (alternating which goes
+    /// first) and report the median ratio of their wall times and whether their final states
+    /// agree bit for bit.
+    #[arg(long, conflicts_with_all = ["liggghts", "study_scale"])]
+    scaling: bool,
     /// Instead of a deck, build the study's full-scale system (8000 hollow straws of 180
     /// spheres + 152 films of 100, HSCM), run `--steps` steps and report the peak memory.
     #[arg(long)]
@@ -192,6 +202,8 @@ struct Measured {
     contacts: usize,
     rebuilds: u64,
     timings: dem_integrator::PhaseTimings,
+    /// [`dem_integrator::World::state_hash`] of the final state.
+    state_hash: u64,
 }
 
 impl LawVisitor for Measure {
@@ -208,6 +220,7 @@ impl LawVisitor for Measure {
             contacts: world.contacts(),
             rebuilds: world.rebuilds(),
             timings: world.timings(),
+            state_hash: world.state_hash(),
         })
     }
 }
@@ -227,12 +240,23 @@ pub fn run(args: Args) -> Result<()> {
         println!("{out}");
         return Ok(());
     }
-    let mut runs: Vec<(Measured, Option<LiggghtsRun>)> = Vec::new();
-    for _ in 0..args.repeats {
+    let measure_on = |threads: usize| -> Result<Measured> {
         let measure =
             Measure { n: args.n, clumps: args.clumps, steps: args.steps, seed: args.seed };
-        let m =
-            dem_integrator::with_threads(args.threads, || decks::pour_law().dispatch(measure))???;
+        dem_integrator::with_threads(threads, || decks::pour_law().dispatch(measure))??
+    };
+    let mut runs: Vec<(Measured, Option<LiggghtsRun>)> = Vec::new();
+    let mut one_thread: Vec<Measured> = Vec::new();
+    for k in 0..args.repeats {
+        // Alternating which goes first, so that a drift of the host's speed within a pair
+        // favours neither side over the repeats.
+        if args.scaling && k % 2 == 0 {
+            one_thread.push(measure_on(1)?);
+        }
+        let m = measure_on(args.threads)?;
+        if args.scaling && k % 2 == 1 {
+            one_thread.push(measure_on(1)?);
+        }
         let theirs = match &args.liggghts {
             Some(dir) => run_liggghts(dir, &args)?,
             None => None,
@@ -283,11 +307,27 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     }
-    if args.repeats > 1 {
+    if args.scaling {
+        out["one_thread_wall_s"] = json!(median(one_thread.iter().map(|m| m.wall_s)));
+        out["speedup_vs_one_thread"] =
+            json!(median(runs.iter().zip(&one_thread).map(|((m, _), one)| one.wall_s / m.wall_s)));
+        out["same_bits"] = json!(
+            runs.iter()
+                .map(|(m, _)| m.state_hash)
+                .chain(one_thread.iter().map(|m| m.state_hash))
+                .all(|h| h == m.state_hash)
+        );
+    }
+    if args.repeats > 1 || args.scaling {
         out["runs"] = runs
             .iter()
-            .map(|(m, l)| {
+            .enumerate()
+            .map(|(k, (m, l))| {
                 let mut run = json!({"wall_s": m.wall_s, "sphere_steps_per_s": ours_rate(m)});
+                if let Some(one) = one_thread.get(k) {
+                    run["one_thread_wall_s"] = json!(one.wall_s);
+                    run["speedup_vs_one_thread"] = json!(one.wall_s / m.wall_s);
+                }
                 if let Some(l) = l {
                     run["liggghts_wall_s"] = json!(l.wall_s);
                     if let Some(theirs) = their_rate(l) {
