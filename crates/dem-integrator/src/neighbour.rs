@@ -87,13 +87,15 @@ impl Level {
     }
 
     fn build(spheres: &[GridSphere], ids: &[u32], cell: f64) -> Self {
-        let mut lo = Vector3::repeat(f64::INFINITY);
-        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-        for &id in ids {
-            let p = spheres[id as usize].position;
-            lo = lo.inf(&p);
-            hi = hi.sup(&p);
-        }
+        let unbounded = || (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+        let (lo, hi) = ids
+            .par_iter()
+            .with_min_len(BUILD_CHUNK)
+            .map(|&id| {
+                let p = spheres[id as usize].position;
+                (p, p)
+            })
+            .reduce(unbounded, |(lo, hi), (a, b)| (lo.inf(&a), hi.sup(&b)));
         let extent = hi - lo;
         let cap = (8 * ids.len()).max(64) as f64;
         let mut cell = cell;
@@ -149,12 +151,21 @@ pub fn find_pairs(spheres: &[GridSphere], margin: f64) -> Vec<u64> {
     if spheres.len() < 2 {
         return Vec::new();
     }
-    let r_max = spheres.iter().map(|s| s.radius).fold(0.0, f64::max);
-    let level_of = |r: f64| -> usize {
-        let l = (r_max / r).log2().floor();
-        if l.is_finite() && l > 0.0 { (l as usize).min(MAX_LEVELS - 1) } else { 0 }
+    let r_max =
+        spheres.par_iter().with_min_len(BUILD_CHUNK).map(|s| s.radius).reduce(|| 0.0, f64::max);
+    // ℓ = ⌊log₂(r_max / r)⌋, capped, by halving: ℓ ≥ k exactly when r ≤ r_max / 2ᵏ (no libm
+    // `log2` per sphere). Which level a sphere near a boundary falls in changes no pair found:
+    // every level's cell fits its largest member, and a finer level's spheres are smaller than
+    // any coarser level's.
+    let level_of = |r: f64| -> u8 {
+        let (mut level, mut bound) = (0, 0.5 * r_max);
+        while level + 1 < MAX_LEVELS && r <= bound {
+            (level, bound) = (level + 1, 0.5 * bound);
+        }
+        level as u8
     };
-    let levels_of: Vec<u8> = spheres.iter().map(|s| level_of(s.radius) as u8).collect();
+    let levels_of: Vec<u8> =
+        spheres.par_iter().with_min_len(BUILD_CHUNK).map(|s| level_of(s.radius)).collect();
     let mut ids: Vec<Vec<u32>> = vec![Vec::new(); MAX_LEVELS];
     let mut level_r_max = [0.0f64; MAX_LEVELS];
     for (k, s) in spheres.iter().enumerate() {
@@ -378,6 +389,59 @@ mod tests {
         let hist = [1, 2, 3];
         let new = [pair_key(0, 3), pair_key(1, 2), pair_key(2, 5), pair_key(4, 5)];
         assert_eq!(merge_histories(&old, &hist, &new), vec![2, 0, 3, 0]);
+    }
+
+    #[test]
+    fn the_incidence_agrees_with_its_definition_pair_by_pair() {
+        // Random sorted keys, chunked unevenly; the reference is the definition, pair by pair
+        // in key order.
+        let mut rng = Pcg64::seed_from_u64(11);
+        let spheres = 6661;
+        let mut keys: Vec<u64> = (0..40_000)
+            .map(|_| {
+                let i = rng.random_range(0..spheres as u32 - 1);
+                let j = rng.random_range(i + 1..(i + 3000).min(spheres as u32));
+                pair_key(i, j)
+            })
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        for bounds in [vec![0, spheres], vec![0, 1000, 1024, 5000, spheres], vec![0, 1, spheres]] {
+            let inc = Incidence::build(&keys, &bounds);
+            let chunk_of = |s: usize| bounds.partition_point(|&b| b <= s) - 1;
+            let mut slot = 0;
+            let mut by_j: Vec<Vec<u32>> = vec![Vec::new(); spheres];
+            for (k, &key) in keys.iter().enumerate() {
+                let (i, j) = split_key(key);
+                assert_eq!(
+                    inc.i_start[i as usize] as usize,
+                    keys.partition_point(|&o| o >> 32 < u64::from(i))
+                );
+                if chunk_of(i as usize) != chunk_of(j as usize) {
+                    assert_eq!(inc.cross_slot[k], slot, "key {k}");
+                    by_j[j as usize].push(slot);
+                    slot += 1;
+                } else {
+                    assert_eq!(inc.cross_slot[k], NOT_CROSSING, "key {k}");
+                }
+            }
+            // The crossing pairs among the first k keys, for every k.
+            let crossing_before: Vec<u32> = std::iter::once(0)
+                .chain(inc.cross_slot.iter().scan(0, |n, &c| {
+                    *n += u32::from(c != NOT_CROSSING);
+                    Some(*n)
+                }))
+                .collect();
+            assert_eq!(inc.i_start[spheres] as usize, keys.len());
+            assert_eq!(inc.cross_start[spheres], slot);
+            for (s, expected) in by_j.iter().enumerate() {
+                let entries = inc.j_start[s] as usize..inc.j_start[s + 1] as usize;
+                assert_eq!(inc.j_list[entries.clone()], expected[..], "sphere {s}");
+                assert!(inc.j_sphere[entries].iter().all(|&j| j as usize == s));
+                let before = keys.partition_point(|&o| o >> 32 < s as u64);
+                assert_eq!(inc.cross_start[s], crossing_before[before], "sphere {s}");
+            }
+        }
     }
 
     #[test]
