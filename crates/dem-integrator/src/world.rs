@@ -1333,9 +1333,12 @@ impl<L: ContactLaw> World<L> {
 
     /// A hash of the bits of every body's position, velocity and angular momentum, in body
     /// order: equal for two worlds in the same state bit for bit, and almost surely different
-    /// otherwise. For comparing runs of one build (one thread against two, a resumed run against
-    /// an uninterrupted one); the hasher is the standard library's, which may change between
-    /// Rust releases, so a hash is not a record to keep across toolchains.
+    /// when any of those bits differ. The orientation is not hashed, as in the hashes that
+    /// VALIDATION records, which this keeps comparable: a clump whose orientation alone differs
+    /// shows in the others a step later. For comparing runs of one build (one thread against
+    /// two, a resumed run against an uninterrupted one); the hasher is the standard library's,
+    /// which may change between Rust releases, so a hash is not a record to keep across
+    /// toolchains.
     pub fn state_hash(&self) -> u64 {
         use std::hash::{Hash, Hasher};
         let mut hasher = std::collections::hash_map::DefaultHasher::new();

@@ -307,10 +307,12 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     }
+    // Each `--threads` run against the one-thread run beside it (none without `--scaling`).
+    let speedups: Vec<f64> =
+        runs.iter().zip(&one_thread).map(|((m, _), one)| one.wall_s / m.wall_s).collect();
     if args.scaling {
         out["one_thread_wall_s"] = json!(median(one_thread.iter().map(|m| m.wall_s)));
-        out["speedup_vs_one_thread"] =
-            json!(median(runs.iter().zip(&one_thread).map(|((m, _), one)| one.wall_s / m.wall_s)));
+        out["speedup_vs_one_thread"] = json!(median(speedups.iter().copied()));
         out["same_bits"] = json!(
             runs.iter()
                 .map(|(m, _)| m.state_hash)
@@ -324,9 +326,9 @@ pub fn run(args: Args) -> Result<()> {
             .enumerate()
             .map(|(k, (m, l))| {
                 let mut run = json!({"wall_s": m.wall_s, "sphere_steps_per_s": ours_rate(m)});
-                if let Some(one) = one_thread.get(k) {
+                if let (Some(one), Some(speedup)) = (one_thread.get(k), speedups.get(k)) {
                     run["one_thread_wall_s"] = json!(one.wall_s);
-                    run["speedup_vs_one_thread"] = json!(one.wall_s / m.wall_s);
+                    run["speedup_vs_one_thread"] = json!(speedup);
                 }
                 if let Some(l) = l {
                     run["liggghts_wall_s"] = json!(l.wall_s);
