@@ -34,6 +34,8 @@ fn batch() -> Vec<Kinematics> {
                 angular_velocity_i: Vector3::new(3.0 * t, -2.0, 1.0),
                 angular_velocity_j: Vector3::new(-1.0, 2.0 * t, 0.5),
                 dt: 1e-6,
+                centre_offset_i: Vector3::zeros(),
+                centre_offset_j: Vector3::zeros(),
             }
         })
         .collect()

@@ -41,6 +41,8 @@ fn at_rest(normal: Vector3<f64>, overlap: f64, bodies: BodyPair) -> Kinematics {
         angular_velocity_i: Vector3::zeros(),
         angular_velocity_j: Vector3::zeros(),
         dt: 1e-6,
+        centre_offset_i: Vector3::zeros(),
+        centre_offset_j: Vector3::zeros(),
     }
 }
 
@@ -348,7 +350,8 @@ impl LawVisitor for NameOf {
 #[test]
 fn every_registered_combination_dispatches() {
     let all = LawSpec::all_combinations();
-    assert_eq!(all.len(), dem_contact::registry::NORMAL_LAW_NAMES.len() * 3 * 2);
+    // Rolling: none, cdt with the body and with the sphere lever, epsd, epsd2; two cohesions.
+    assert_eq!(all.len(), dem_contact::registry::NORMAL_LAW_NAMES.len() * 5 * 2);
     for spec in &all {
         assert_eq!(spec.dispatch(NameOf).unwrap(), spec.law);
     }
@@ -487,6 +490,8 @@ fn kinematics_of<L: ContactLaw>(law: &L, pair: &L::Pair, case: &Case, step: &Ste
             Vector3::zeros()
         },
         dt: law.critical_time_step(pair, &case.bodies) / 50.0,
+        centre_offset_i: Vector3::zeros(),
+        centre_offset_j: Vector3::zeros(),
     }
 }
 
@@ -707,6 +712,15 @@ impl<A: LaneArch> LawVisitor for LanesMatchScalar<A> {
                         let range = law.interaction_range(&pairs[k], &case.bodies);
                         if kinematics.overlap <= -range {
                             kinematics.overlap = -kinematics.overlap;
+                        }
+                        // Clump spheres off their bodies' centres in the odd lanes (read by the
+                        // body-lever rolling model), single spheres in the even ones.
+                        if k % 2 == 1 {
+                            let (ri, rj) = (case.bodies.radius_i, case.bodies.radius_j);
+                            kinematics.centre_offset_i = Vector3::new(1.7, -0.4, 0.9) * ri;
+                            if rj.is_finite() {
+                                kinematics.centre_offset_j = Vector3::new(-0.3, 2.1, 0.5) * rj;
+                            }
                         }
                         kinematics
                     });

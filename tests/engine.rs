@@ -904,7 +904,7 @@ fn results_change_only_with_the_engine_revision() {
     // the new fingerprint here.
     assert_eq!(
         fingerprint(None, "hscm"),
-        (7, 4549, 11_890_119_164_579_297_926),
+        (8, 4549, 3_117_975_792_781_718_272),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -918,7 +918,7 @@ fn mixed_body_results_change_only_with_the_engine_revision() {
     // revision 4 2862170168020961086).
     assert_eq!(
         fingerprint_of("fingerprint-mixed.scenario.ron", 0.8, None, "mixed"),
-        (7, 66_120, 15_208_386_869_151_034_105),
+        (8, 66_120, 2_644_250_985_227_579_334),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -930,7 +930,29 @@ fn hertz_mindlin_results_change_only_with_the_engine_revision() {
     // the HSCM path, so they need a fingerprint of their own.
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
-        (7, 17_276, 13_027_634_254_560_249_618),
+        (8, 17_276, 13_027_634_254_560_249_618),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}
+
+#[test]
+fn the_sphere_lever_reproduces_revision_7_cdt_results_to_the_bit() {
+    // Revision 8 gave `cdt` EDEM's lever (contact point to centre of mass); `rolling_lever:
+    // sphere` keeps the old one, and must give revision 7's fingerprint of the HSCM pour, bit
+    // for bit (its hash at revision 7: 11890119164579297926).
+    let old = LawSpec::new("hscm")
+        .with_rolling(RollingSpec::Cdt)
+        .with_rolling_lever(dem_contact::RollingLever::Sphere);
+    let (_, steps, hash) = fingerprint(Some(old), "sphere-lever");
+    assert_eq!((steps, hash), (4549, 11_890_119_164_579_297_926));
+}
+
+#[test]
+fn epsd2_results_change_only_with_the_engine_revision() {
+    // LIGGGHTS' epsd2 with Hertz–Mindlin (the LIGGGHTS decks' law since revision 8).
+    assert_eq!(
+        fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd2)), "epsd2"),
+        (8, 17_276, 6_693_510_515_574_670_574),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

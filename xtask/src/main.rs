@@ -48,6 +48,8 @@ enum Task {
     Repose(tasks::repose::Args),
     /// Benchmark the engine on the LIGGGHTS reference pour decks.
     BenchPour(tasks::bench_pour::Args),
+    /// The engine against LIGGGHTS 3.8 on the funnel angle-of-repose deck (issue #28).
+    LiggghtsAor(tasks::liggghts_aor::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -65,5 +67,6 @@ fn main() -> anyhow::Result<()> {
         Task::Rig(a) => tasks::rig::run(a),
         Task::Repose(a) => tasks::repose::run(a),
         Task::BenchPour(a) => tasks::bench_pour::run(a),
+        Task::LiggghtsAor(a) => tasks::liggghts_aor::run(a),
     }
 }

@@ -59,11 +59,6 @@ where
     pub fn new(normal: N, tangential: T, cohesion: C, rolling: R) -> Self {
         Self { normal, tangential, cohesion, rolling }
     }
-
-    /// The full combination, e.g. `"hscm + coulomb-spring + cohesion linear + rolling epsd"`.
-    pub fn describe(&self) -> String {
-        format!("{} + {} + cohesion {} + rolling {}", N::NAME, T::NAME, C::NAME, R::NAME)
-    }
 }
 
 type PairOf<N, T, C, R> = CompositePair<
@@ -82,9 +77,22 @@ where
 {
     type History = (N::History, T::History, R::History);
     type Pair = PairOf<N, T, C, R>;
+    const USES_BODY_LEVER: bool = R::USES_BODY_LEVER;
 
     fn name(&self) -> &'static str {
         N::NAME
+    }
+
+    /// The full combination with the rolling model's set-up, e.g. `"hscm + coulomb-spring +
+    /// cohesion linear + rolling epsd (…)"` ([`RollingModel::describe`]).
+    fn describe(&self) -> String {
+        format!(
+            "{} + {} + cohesion {} + rolling {}",
+            N::NAME,
+            T::NAME,
+            C::NAME,
+            self.rolling.describe()
+        )
     }
 
     fn pair(

@@ -69,6 +69,13 @@ pub struct Kinematics {
     pub angular_velocity_j: Vector3<f64>,
     /// The time step (s), for laws that integrate springs.
     pub dt: f64,
+    /// Vector from body *i*'s centre of mass to the centre of its touching sphere (m): zero for a
+    /// single sphere. Read by rolling models whose lever is the particle's
+    /// ([`ContactLaw::USES_BODY_LEVER`](crate::ContactLaw::USES_BODY_LEVER), EDEM's standard
+    /// rolling friction); the engine fills it for those laws only and leaves it zero otherwise.
+    pub centre_offset_i: Vector3<f64>,
+    /// As [`Self::centre_offset_i`] for body *j* (zero for a wall).
+    pub centre_offset_j: Vector3<f64>,
 }
 
 /// What a law returns for one contact.
@@ -155,7 +162,36 @@ impl Kinematics {
             angular_velocity_i: motion_i.angular_velocity,
             angular_velocity_j: motion_j.angular_velocity,
             dt,
+            centre_offset_i: Vector3::zeros(),
+            centre_offset_j: Vector3::zeros(),
         })
+    }
+
+    /// The same contact between clumps whose touching spheres lie `offset_i` and `offset_j` from
+    /// their bodies' centres of mass (see [`Self::centre_offset_i`]).
+    pub fn with_centre_offsets(self, offset_i: Vector3<f64>, offset_j: Vector3<f64>) -> Self {
+        Self { centre_offset_i: offset_i, centre_offset_j: offset_j, ..self }
+    }
+
+    /// The distances from the contact point to the centres of mass of body *i* and body *j*
+    /// (m), `|oᵢ + aᵢ n|` and `|oⱼ − aⱼ n|` with the [`lever_arms`] `aᵢ, aⱼ` and the
+    /// [`centre offsets`](Self::centre_offset_i) `oᵢ, oⱼ`. A body whose offset is zero (a single
+    /// sphere) gets its lever arm itself, `aᵢ = Rᵢ − δ R*/Rᵢ`, to the bit; body *j*'s distance
+    /// is infinite for a wall.
+    #[inline(always)]
+    pub fn body_levers(&self) -> (f64, f64) {
+        let (arm_i, arm_j) = lever_arms(&self.bodies, self.overlap);
+        // A zero offset (`|o|² = 0`, the lanes' test too) takes the arm's length as it is.
+        let distance = |offset: &Vector3<f64>, arm: Vector3<f64>, length: f64| {
+            if offset.norm_squared() > 0.0 { (offset + arm).norm() } else { length }
+        };
+        let lever_i = distance(&self.centre_offset_i, self.normal * arm_i, arm_i);
+        let lever_j = if arm_j.is_finite() {
+            distance(&self.centre_offset_j, -self.normal * arm_j, arm_j)
+        } else {
+            f64::INFINITY
+        };
+        (lever_i, lever_j)
     }
 
     /// The kinematics of a sphere against a fixed plane through `point_on_wall` with unit
@@ -181,6 +217,8 @@ impl Kinematics {
             angular_velocity_i: motion.angular_velocity,
             angular_velocity_j: Vector3::zeros(),
             dt,
+            centre_offset_i: Vector3::zeros(),
+            centre_offset_j: Vector3::zeros(),
         }
     }
 
@@ -194,6 +232,8 @@ impl Kinematics {
             angular_velocity_i: self.angular_velocity_j,
             angular_velocity_j: self.angular_velocity_i,
             dt: self.dt,
+            centre_offset_i: self.centre_offset_j,
+            centre_offset_j: self.centre_offset_i,
         }
     }
 

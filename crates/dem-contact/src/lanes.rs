@@ -277,6 +277,13 @@ impl<A: LaneArch> Lanes<A> {
         Self::from_fn(self.arch, |k| a[k].max(b[k]))
     }
 
+    /// [`f64::abs`] lane by lane (the scalar operation, so signed zeros come out as it gives them).
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        let a = self.to_array();
+        Self::from_fn(self.arch, |k| a[k].abs())
+    }
+
     /// Lanes where `self > other`.
     #[inline(always)]
     pub fn gt(self, other: Self) -> Mask<A> {
@@ -543,6 +550,10 @@ pub struct KinematicsLanes<A: LaneArch> {
     pub angular_velocity_j: Vector3s<A>,
     /// Time step (s).
     pub dt: f64,
+    /// [`Kinematics::centre_offset_i`] of each contact (m).
+    pub centre_offset_i: Vector3s<A>,
+    /// [`Kinematics::centre_offset_j`] of each contact (m).
+    pub centre_offset_j: Vector3s<A>,
 }
 
 impl<A: LaneArch> KinematicsLanes<A> {
@@ -563,6 +574,8 @@ impl<A: LaneArch> KinematicsLanes<A> {
             angular_velocity_i: Vector3s::from_fn(arch, |k| contacts[k].angular_velocity_i),
             angular_velocity_j: Vector3s::from_fn(arch, |k| contacts[k].angular_velocity_j),
             dt: contacts[0].dt,
+            centre_offset_i: Vector3s::from_fn(arch, |k| contacts[k].centre_offset_i),
+            centre_offset_j: Vector3s::from_fn(arch, |k| contacts[k].centre_offset_j),
         }
     }
 
@@ -575,6 +588,8 @@ impl<A: LaneArch> KinematicsLanes<A> {
         let relative_velocity = self.relative_velocity.to_array();
         let angular_velocity_i = self.angular_velocity_i.to_array();
         let angular_velocity_j = self.angular_velocity_j.to_array();
+        let centre_offset_i = self.centre_offset_i.to_array();
+        let centre_offset_j = self.centre_offset_j.to_array();
         std::array::from_fn(|k| Kinematics {
             normal: normal[k],
             overlap: overlap[k],
@@ -583,6 +598,8 @@ impl<A: LaneArch> KinematicsLanes<A> {
             angular_velocity_i: angular_velocity_i[k],
             angular_velocity_j: angular_velocity_j[k],
             dt: self.dt,
+            centre_offset_i: centre_offset_i[k],
+            centre_offset_j: centre_offset_j[k],
         })
     }
 

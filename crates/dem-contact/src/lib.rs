@@ -49,10 +49,12 @@ pub use laws::cohesion::{LinearCohesion, NoCohesion};
 pub use laws::hertz_mindlin::HertzMindlin;
 pub use laws::hooke::Hooke;
 pub use laws::hscm::Hscm;
-pub use laws::rolling::{ConstantDirectionalTorque, Epsd, NoRolling};
+pub use laws::rolling::{
+    ConstantDirectionalTorque, ConstantDirectionalTorqueSphereLever, Epsd, Epsd2, NoRolling,
+};
 pub use laws::tangential::CoulombSpring;
 pub use material::{Material, PairCoefficients, ParamError};
-pub use registry::{CohesionSpec, FromSpec, LawSpec, LawVisitor, RollingSpec};
+pub use registry::{CohesionSpec, FromSpec, LawSpec, LawVisitor, RollingLever, RollingSpec};
 pub use submodels::{
     CohesionModel, NormalModel, NormalResponse, RollingModel, RollingTorque, TangentialModel,
 };
@@ -71,6 +73,16 @@ pub trait ContactLaw: Send + Sync {
 
     /// A short stable name (used in reports and the registry).
     fn name(&self) -> &'static str;
+
+    /// The law's whole set-up in one line (sub-models, their references and settings); the
+    /// name by default.
+    fn describe(&self) -> String {
+        self.name().to_owned()
+    }
+
+    /// Whether [`ContactLaw::force`] reads [`Kinematics::centre_offset_i`] and `_j`; the engine
+    /// computes them only for such a law (and leaves them zero otherwise).
+    const USES_BODY_LEVER: bool = false;
 
     /// Mixes two materials and their pair coefficients into the constants this law needs.
     /// For a particle–wall pair the engine passes the particle's material as `a` and the wall's

@@ -63,6 +63,14 @@ pub enum ParamError {
         /// The allowed range, in words or interval notation.
         allowed: &'static str,
     },
+    /// Settings that do not go together.
+    #[error("`{setting}`: {message}")]
+    Combination {
+        /// The setting that does not fit the others, as in the configuration.
+        setting: &'static str,
+        /// Why, and what goes with it.
+        message: &'static str,
+    },
     /// A law or sub-model name that is not registered.
     #[error("unknown contact law `{name}`; registered: {registered}")]
     UnknownLaw {

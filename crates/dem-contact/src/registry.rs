@@ -51,6 +51,8 @@
 //!     angular_velocity_i: Vector3::zeros(),
 //!     angular_velocity_j: Vector3::zeros(),
 //!     dt: 1e-7,
+//!     centre_offset_i: Vector3::zeros(),
+//!     centre_offset_j: Vector3::zeros(),
 //! };
 //! let mut history = Default::default();
 //! let result = law.force(&pair, &kinematics, &mut history);
@@ -61,7 +63,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::laws::cohesion::{LinearCohesion, NoCohesion};
-use crate::laws::rolling::{ConstantDirectionalTorque, Epsd, NoRolling};
+use crate::laws::rolling::{
+    ConstantDirectionalTorque, ConstantDirectionalTorqueSphereLever, Epsd, Epsd2, NoRolling,
+};
 use crate::laws::tangential::CoulombSpring;
 use crate::material::{require_in_closed_open, require_non_negative, require_positive};
 use crate::{CohesionModel, Composite, ContactLaw, NormalModel, ParamError, RollingModel};
@@ -102,22 +106,26 @@ pub trait LawVisitor {
     fn visit<L: ContactLaw + 'static>(self, law: L) -> Self::Output;
 }
 
-/// Which rolling-resistance model a law uses.
+/// Which rolling-resistance model a law uses (the equations each reproduces, and their sources,
+/// are in [`crate::laws::rolling`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RollingSpec {
     /// No rolling resistance.
     #[default]
     None,
-    /// Constant directional torque (EDEM "standard").
+    /// Constant directional torque: EDEM's Standard Rolling Friction (lever: [`RollingLever`]).
     Cdt,
-    /// Elastic–plastic spring–dashpot (EDEM "type C", LIGGGHTS `epsd2` stiffness).
+    /// Elastic–plastic spring–dashpot: Ai et al. 2011, LIGGGHTS `epsd`, EDEM Type C
+    /// (`k_r = 2.25 k_n μr² R*²`, viscous ratio `rolling_viscous_damping`).
     Epsd,
+    /// LIGGGHTS `epsd2` (`k_r = k_t R*²`, no dashpot, cap `μr R* |Fn|`).
+    Epsd2,
 }
 
 impl RollingSpec {
     /// Every rolling model.
-    pub const ALL: [Self; 3] = [Self::None, Self::Cdt, Self::Epsd];
+    pub const ALL: [Self; 4] = [Self::None, Self::Cdt, Self::Epsd, Self::Epsd2];
 
     /// The configuration name.
     pub fn name(self) -> &'static str {
@@ -125,6 +133,30 @@ impl RollingSpec {
             Self::None => NoRolling::NAME,
             Self::Cdt => ConstantDirectionalTorque::NAME,
             Self::Epsd => Epsd::NAME,
+            Self::Epsd2 => Epsd2::NAME,
+        }
+    }
+}
+
+/// The lever of the constant directional torque (`rolling: cdt`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingLever {
+    /// The distance from the contact point to the particle's centre of mass, as EDEM defines
+    /// its Standard Rolling Friction (the default).
+    #[default]
+    Body,
+    /// The touching sphere's radius: this project's engine revisions ≤ 7, kept so that their
+    /// results can be reproduced; not EDEM's model for multi-sphere particles.
+    Sphere,
+}
+
+impl RollingLever {
+    /// The configuration name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Body => "body",
+            Self::Sphere => "sphere",
         }
     }
 }
@@ -189,6 +221,9 @@ fn default_rolling_viscous_damping() -> f64 {
 fn default_characteristic_velocity() -> f64 {
     1.0
 }
+fn is_body_lever(lever: &RollingLever) -> bool {
+    *lever == RollingLever::Body
+}
 
 /// A contact law as named in a configuration file.
 ///
@@ -202,6 +237,9 @@ pub struct LawSpec {
     /// Rolling-resistance model (default none).
     #[serde(default)]
     pub rolling: RollingSpec,
+    /// The lever of `rolling: cdt` (default `body`, EDEM's); `sphere` only with `cdt`.
+    #[serde(default, skip_serializing_if = "is_body_lever")]
+    pub rolling_lever: RollingLever,
     /// Cohesion model (default none); its energy density is a pair coefficient.
     #[serde(default)]
     pub cohesion: CohesionSpec,
@@ -211,7 +249,8 @@ pub struct LawSpec {
     /// HSCM tangential stiffness factor, `kt = factor × K1`, `> 0` (default 0.95).
     #[serde(default = "default_tangential_stiffness_factor")]
     pub tangential_stiffness_factor: f64,
-    /// EPSD viscous damping ratio `η_r ≥ 0` (default 0.3; 0 is LIGGGHTS `epsd2`).
+    /// `epsd`'s viscous damping ratio `η_r ≥ 0` (default 0.3, Ai et al.'s recommendation);
+    /// `epsd2` has no dashpot.
     #[serde(default = "default_rolling_viscous_damping")]
     pub rolling_viscous_damping: f64,
     /// Hooke characteristic impact speed (m/s) that sets its stiffness (default 1).
@@ -232,6 +271,7 @@ impl LawSpec {
         Self {
             law: law.into(),
             rolling: RollingSpec::None,
+            rolling_lever: RollingLever::Body,
             cohesion: CohesionSpec::None,
             damping_factor: default_damping_factor(),
             tangential_stiffness_factor: default_tangential_stiffness_factor(),
@@ -252,17 +292,65 @@ impl LawSpec {
         self
     }
 
-    /// Every registered combination (normal law × rolling × cohesion), default settings.
+    /// The same spec with another lever for `cdt`.
+    pub fn with_rolling_lever(mut self, lever: RollingLever) -> Self {
+        self.rolling_lever = lever;
+        self
+    }
+
+    /// Every registered combination (normal law × rolling model, `cdt` with each lever ×
+    /// cohesion), default settings.
     pub fn all_combinations() -> Vec<Self> {
         let mut all = Vec::new();
         for law in NORMAL_LAW_NAMES {
             for rolling in RollingSpec::ALL {
-                for cohesion in CohesionSpec::ALL {
-                    all.push(Self::new(*law).with_rolling(rolling).with_cohesion(cohesion));
+                let levers: &[RollingLever] = if rolling == RollingSpec::Cdt {
+                    &[RollingLever::Body, RollingLever::Sphere]
+                } else {
+                    &[RollingLever::Body]
+                };
+                for &lever in levers {
+                    for cohesion in CohesionSpec::ALL {
+                        all.push(
+                            Self::new(*law)
+                                .with_rolling(rolling)
+                                .with_rolling_lever(lever)
+                                .with_cohesion(cohesion),
+                        );
+                    }
                 }
             }
         }
         all
+    }
+
+    /// The whole law in one line, for `result.json`, `--check` and reports: the normal law with
+    /// its settings, the tangential law, the cohesion and the rolling model's full set-up
+    /// ([`RollingModel::describe`]).
+    ///
+    /// # Errors
+    /// As [`LawSpec::dispatch`].
+    pub fn describe(&self) -> Result<String, ParamError> {
+        struct Describe;
+        impl LawVisitor for Describe {
+            type Output = String;
+            fn visit<L: ContactLaw + 'static>(self, law: L) -> String {
+                law.describe()
+            }
+        }
+        let settings = match self.law.as_str() {
+            "hscm" => format!(
+                " (damping_factor {}, tangential_stiffness_factor {})",
+                self.damping_factor, self.tangential_stiffness_factor
+            ),
+            "hooke" => format!(" (characteristic_velocity {} m/s)", self.characteristic_velocity),
+            _ => String::new(),
+        };
+        let text = self.dispatch(Describe)?;
+        Ok(match text.split_once(" + ") {
+            Some((normal, rest)) => format!("{normal}{settings} + {rest}"),
+            None => text,
+        })
     }
 
     /// Checks the settings that do not belong to one normal law.
@@ -274,6 +362,12 @@ impl LawSpec {
         require_positive("tangential_stiffness_factor", self.tangential_stiffness_factor)?;
         require_non_negative("rolling_viscous_damping", self.rolling_viscous_damping)?;
         require_positive("characteristic_velocity", self.characteristic_velocity)?;
+        if self.rolling_lever == RollingLever::Sphere && self.rolling != RollingSpec::Cdt {
+            return Err(ParamError::Combination {
+                setting: "rolling_lever",
+                message: "`sphere` goes only with `rolling: cdt` (the other rolling models use R*)",
+            });
+        }
         Ok(())
     }
 
@@ -308,13 +402,19 @@ impl LawSpec {
     ) -> Result<V::Output, ParamError> {
         match self.rolling {
             RollingSpec::None => Ok(self.with_cohesion_model(normal, NoRolling, visitor)),
-            RollingSpec::Cdt => {
-                Ok(self.with_cohesion_model(normal, ConstantDirectionalTorque, visitor))
-            }
+            RollingSpec::Cdt => Ok(match self.rolling_lever {
+                RollingLever::Body => {
+                    self.with_cohesion_model(normal, ConstantDirectionalTorque, visitor)
+                }
+                RollingLever::Sphere => {
+                    self.with_cohesion_model(normal, ConstantDirectionalTorqueSphereLever, visitor)
+                }
+            }),
             RollingSpec::Epsd => {
                 let rolling = Epsd::new(self.rolling_viscous_damping)?;
                 Ok(self.with_cohesion_model(normal, rolling, visitor))
             }
+            RollingSpec::Epsd2 => Ok(self.with_cohesion_model(normal, Epsd2, visitor)),
         }
     }
 

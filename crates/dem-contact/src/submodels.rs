@@ -207,6 +207,16 @@ pub trait RollingModel: Copy + Send + Sync + Debug + 'static {
     type History: HistoryState;
     /// A short name for reports and configuration, e.g. `"epsd"`.
     const NAME: &'static str;
+    /// Whether the model reads [`Kinematics::centre_offset_i`] and `_j` (its lever is the
+    /// distance from the contact point to the particle's centre of mass); the engine fills them
+    /// only then.
+    const USES_BODY_LEVER: bool = false;
+
+    /// The whole set-up in one line for reports, `--check` and `result.json`: the name, the
+    /// reference whose equations it reproduces, its settings and its caps.
+    fn describe(&self) -> String {
+        Self::NAME.to_owned()
+    }
 
     /// Reads the pair coefficients it needs.
     ///

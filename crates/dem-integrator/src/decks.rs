@@ -4,8 +4,10 @@
 //! - Box `[−0.05, 0.05]² × [0, 0.40]` m with five Hertz walls (four sides and the floor; the top
 //!   is open), skin 1 mm, time step 1e-5 s, gravity 9.81 m/s² downwards.
 //! - One material: E = 5 MPa, ν = 0.45, ρ = 1000 kg/m³; particle–particle and particle–wall
-//!   e = 0.3, μ = 0.5, μr = 0.2; Hertz–Mindlin with tangential history and EPSD rolling with no
-//!   viscous part (LIGGGHTS `epsd2`).
+//!   e = 0.3, μ = 0.5, μr = 0.2; Hertz–Mindlin with tangential history and LIGGGHTS' `epsd2`
+//!   rolling model (`rolling: epsd2`, [`dem_contact::Epsd2`]). (Engine revisions ≤ 7 used `epsd`'s
+//!   stiffness without its dashpot here, which is not `epsd2`.) The tangential law keeps its
+//!   own conventions ([`dem_contact::laws::tangential`] lists where they differ from LIGGGHTS').
 //! - `n` monodisperse spheres of radius 2.5 mm (or `n` seven-sphere straws of the
 //!   `straw7.multisphere` template: radius 2.5 mm, centres 0.8333 mm apart on a line, density
 //!   1000) placed at rest, without overlap, uniformly in `[−0.048, 0.048]² × [0.005, 0.395]`.
@@ -67,11 +69,9 @@ const POUR: PourNumbers = PourNumbers {
     max_attempts: 200,
 };
 
-/// The contact law of the decks: Hertz–Mindlin with EPSD rolling, no rolling viscosity (epsd2).
+/// The contact law of the decks: Hertz–Mindlin with LIGGGHTS' `epsd2` rolling model.
 pub fn pour_law() -> LawSpec {
-    let mut spec = LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd);
-    spec.rolling_viscous_damping = 0.0;
-    spec
+    LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd2)
 }
 
 /// The straw7 template: seven spheres of radius 2.5 mm with centres from −2.5 to 2.5 mm on x.

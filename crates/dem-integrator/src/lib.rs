@@ -62,8 +62,14 @@
 /// small-angle series and the double-angle identities instead of libm, and renormalises the
 /// quaternion once a step instead of after each of its five sub-rotations (the `rotation`
 /// module; VALIDATION E15): the same scheme, different round-off.
-pub const ENGINE_REVISION: u32 = 7;
+/// Revision 8: rolling models named by their references (issue #28). `cdt` takes EDEM's lever,
+/// the distance from the contact point to the particle's centre of mass (a single sphere's
+/// lever is now `R − δ R*/R` instead of `R`; `rolling_lever: sphere` keeps the old one); the new
+/// `epsd2` is LIGGGHTS' (`k_r = k_t R*²`), and the LIGGGHTS pour decks use it instead of `epsd`
+/// without its dashpot. `epsd` and `none` results are unchanged.
+pub const ENGINE_REVISION: u32 = 8;
 
+pub mod aor;
 mod checkpoint;
 pub mod decks;
 pub mod factory;

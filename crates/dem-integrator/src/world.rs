@@ -1052,6 +1052,7 @@ impl<L: ContactLaw> World<L> {
             max_range: self.max_range,
             pose: &self.pose,
             motion: &self.motion,
+            dynamics: &self.dynamics,
             keys: &self.keys,
             i_start: &self.incidence.i_start,
             cross_slot: &self.incidence.cross_slot,
@@ -1680,8 +1681,9 @@ struct LaneGroup {
 fn group_kinematics<A: LaneArch>(
     arch: A,
     group: &LaneGroup,
-    pose: &[SpherePose],
-    motion: &[SphereMotion],
+    (pose, motion): (&[SpherePose], &[SphereMotion]),
+    // `Some` for a law whose rolling lever is the body's (a constant per law: no branch remains).
+    dynamics: Option<&[BodyDynamics]>,
     dt: f64,
 ) -> KinematicsLanes<A> {
     let pa: [&SpherePose; LANES] = std::array::from_fn(|k| &pose[group.i[k]]);
@@ -1718,6 +1720,26 @@ fn group_kinematics<A: LaneArch>(
         angular_velocity_i: spin_a,
         angular_velocity_j: spin_b,
         dt,
+        centre_offset_i: centre_offsets(arch, &pa, &ma, dynamics),
+        centre_offset_j: centre_offsets(arch, &pb, &mb, dynamics),
+    }
+}
+
+/// The touching spheres' centres relative to their bodies' centres of mass (m), for a law
+/// whose rolling lever is the body's ([`ContactLaw::USES_BODY_LEVER`]); zero otherwise, and for
+/// a single sphere (placed at its body's position to the bit).
+#[inline(always)]
+fn centre_offsets<A: LaneArch>(
+    arch: A,
+    pose: &[&SpherePose; LANES],
+    motion: &[&SphereMotion; LANES],
+    dynamics: Option<&[BodyDynamics]>,
+) -> Vector3s<A> {
+    match dynamics {
+        Some(dynamics) => Vector3s::from_fn(arch, |k| {
+            pose[k].position - dynamics[motion[k].body as usize].position
+        }),
+        None => Vector3s::zeros(arch),
     }
 }
 
@@ -1731,6 +1753,7 @@ fn wall_force<L: ContactLaw>(
     m: &SphereMotion,
     wall: &WorldWall,
     contact: &WallContact,
+    body_position: Vector3<f64>,
     dt: f64,
     history: &mut L::History,
 ) -> Option<ContactForce> {
@@ -1743,6 +1766,8 @@ fn wall_force<L: ContactLaw>(
     let (lever, _) = dem_contact::lever_arms(&bodies, overlap);
     let arm = normal * lever;
     let relative_velocity = m.velocity + m.angular_velocity.cross(&arm) - wall.velocity;
+    let centre_offset_i =
+        if L::USES_BODY_LEVER { p.position - body_position } else { Vector3::zeros() };
     let kinematics = Kinematics {
         normal,
         overlap,
@@ -1751,6 +1776,8 @@ fn wall_force<L: ContactLaw>(
         angular_velocity_i: m.angular_velocity,
         angular_velocity_j: Vector3::zeros(),
         dt,
+        centre_offset_i,
+        centre_offset_j: Vector3::zeros(),
     };
     Some(law.force(pair, &kinematics, history))
 }
@@ -1764,6 +1791,8 @@ struct ForceInputs<'a, L: ContactLaw> {
     max_range: f64,
     pose: &'a [SpherePose],
     motion: &'a [SphereMotion],
+    /// The bodies' poses, read only by a law whose rolling lever is the body's.
+    dynamics: &'a [BodyDynamics],
     keys: &'a [u64],
     i_start: &'a [u32],
     /// Each pair's place in the compact j-side store ([`Incidence::cross_slot`]).
@@ -1945,7 +1974,9 @@ fn evaluate_group<L: ContactLaw, A: LaneArch>(
         *group = within;
     }
     let pairs = std::array::from_fn(|k| pair_of(group.i[k], group.j[k]));
-    let kinematics = group_kinematics(arch, group, inputs.pose, inputs.motion, inputs.dt);
+    let dynamics = L::USES_BODY_LEVER.then_some(inputs.dynamics);
+    let kinematics =
+        group_kinematics(arch, group, (inputs.pose, inputs.motion), dynamics, inputs.dt);
     // Copied lane by lane into place: built by `array::from_fn`, the array went through a
     // temporary that was read back wider than its lanes were written (a store-forwarding
     // stall per group).
@@ -2129,9 +2160,22 @@ fn wall_chunk_body<L: ContactLaw>(
                     .map(|e| e.history)
                     .unwrap_or_default();
                 let pair = &inputs.table[m.material as usize * n + wall.material as usize];
-                if let Some(f) =
-                    wall_force(inputs.law, pair, p, m, wall, contact, inputs.dt, &mut history)
-                {
+                let body_position = if L::USES_BODY_LEVER {
+                    inputs.dynamics[m.body as usize].position
+                } else {
+                    Vector3::zeros()
+                };
+                if let Some(f) = wall_force(
+                    inputs.law,
+                    pair,
+                    p,
+                    m,
+                    wall,
+                    contact,
+                    body_position,
+                    inputs.dt,
+                    &mut history,
+                ) {
                     touching += 1;
                     if wall.velocity != Vector3::zeros() {
                         work += f.force.dot(&wall.velocity) * inputs.dt;

@@ -102,6 +102,8 @@ struct Summary<'a> {
     optimum: OptimumJson<'a>,
     verification: Option<&'a Verification>,
     notes: &'a [String],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    law: Option<&'a str>,
 }
 
 /// Everything the report is made of.
@@ -118,6 +120,8 @@ pub struct ReportInput<'a> {
     pub verification: Option<&'a Verification>,
     /// Remarks for the reader (what was skipped, what failed).
     pub notes: &'a [String],
+    /// The contact law's whole set-up as the engine ran it (`None` when nothing was simulated).
+    pub law: Option<&'a str>,
 }
 
 /// Writes `report.md`, `summary.json` and the plots into `dir`; returns the files written.
@@ -147,6 +151,7 @@ pub fn write(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>> {
         },
         verification: input.verification,
         notes: input.notes,
+        law: input.law,
     };
     let json = dir.join("summary.json");
     std::fs::write(&json, serde_json::to_string_pretty(&summary)?)
@@ -246,6 +251,9 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
     writeln!(out, "# Calibration report: {} ({} profile)\n", config.name, input.profile)?;
     for note in input.notes {
         writeln!(out, "> {note}\n")?;
+    }
+    if let Some(law) = input.law {
+        writeln!(out, "Contact law: {law}.\n")?;
     }
     writeln!(out, "## Factors\n")?;
     let mut factors = Table::new(["factor", "parameter", "−1", "+1"]);

@@ -194,6 +194,9 @@ pub fn apply(s: &mut Scenario, change: &Change) -> Result<()> {
             match &mut s.rig {
                 RigSpec::Repose { plate_diameter, .. } => *plate_diameter = *d,
                 RigSpec::Box { .. } => bail!("the scenario's rig is a box, not a repose rig"),
+                RigSpec::Mesh { .. } => {
+                    bail!("the scenario's rig is made of meshes, not an analytic repose rig")
+                }
             }
         }
         Change::Rig(rig) => apply_rig(s, rig)?,

@@ -21,7 +21,7 @@
 
 use anyhow::{Result, bail};
 use dem_contact::{CohesionSpec, RollingSpec};
-use dem_integrator::scenario::{RigSpec, Scenario, ShapeSpec, SizeSpec};
+use dem_integrator::scenario::{Scenario, ShapeSpec, SizeSpec};
 use serde::{Deserialize, Serialize};
 
 use super::changes::{is_film, pair_mut};
@@ -134,11 +134,7 @@ impl Targets {
         };
         let film_material =
             s.templates.iter().find(|t| is_film(&t.shape)).map(|t| t.material.clone());
-        let wall = match &s.rig {
-            RigSpec::Repose { wall_material, .. } | RigSpec::Box { wall_material, .. } => {
-                wall_material.clone()
-            }
-        };
+        let wall = s.rig.wall_material().to_owned();
         Ok(Self { straw: straw.material.clone(), film_material, wall })
     }
 }
@@ -297,9 +293,11 @@ impl Effect {
             }
             EffectKind::RollingModel => {
                 s.law.rolling = match s.law.rolling {
-                    RollingSpec::Epsd => RollingSpec::Cdt,
+                    RollingSpec::Epsd | RollingSpec::Epsd2 => RollingSpec::Cdt,
                     RollingSpec::Cdt | RollingSpec::None => RollingSpec::Epsd,
                 };
+                // The lever is a setting of cdt alone (EDEM's body lever when switching to it).
+                s.law.rolling_lever = dem_contact::RollingLever::Body;
             }
             EffectKind::WallFriction => {
                 if !(0.0..=2.0).contains(&value) {

@@ -111,6 +111,7 @@ fn analyse_given(config: &CalibrationConfig, path: &Path, out: &Path) -> Result<
         analysis: &analysis,
         verification: None,
         notes: &notes,
+        law: None,
     };
     finish(out, &input)
 }
@@ -341,6 +342,7 @@ fn calibrate(
         analysis: &analysis,
         verification: Some(&verification),
         notes: &notes,
+        law: results.first().map(|r| r.law.as_str()),
     };
     finish(out, &input)
 }

@@ -18,7 +18,7 @@ pub struct Args {
     /// Normal law: hscm, hertz-mindlin or hooke.
     #[arg(long)]
     law: String,
-    /// Rolling resistance model: cdt or epsd (default none).
+    /// Rolling resistance model: cdt, epsd or epsd2 (default none).
     #[arg(long)]
     rolling: Option<String>,
     /// Linear cohesion energy density K (J/m³); turns linear cohesion on.

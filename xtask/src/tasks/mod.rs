@@ -7,6 +7,7 @@ pub mod ccd;
 pub mod clump;
 pub mod diagnose;
 pub mod impact;
+pub mod liggghts_aor;
 pub mod observe;
 pub mod repose;
 pub mod rig;

@@ -5,8 +5,21 @@
 //! force is `−kt ξ − ct v_t` with `kt`, `ct` from the normal model. If it exceeds `μ Fn⁺`
 //! (`Fn⁺ = max(Fn, 0)`, cohesion not included) the force is scaled onto the cap and the spring
 //! is reset so that it alone carries the cap, `ξ = −Ft / kt` (slip; the dashpot does not
-//! accumulate in the spring). This is Mindlin's no-slip spring as in LIGGGHTS
-//! `tangential history` and EDEM.
+//! accumulate in the spring). This is Mindlin's no-slip spring with the total tangential force
+//! limited by Coulomb friction, as EDEM's Hertz–Mindlin (no slip) documents it.
+//!
+//! LIGGGHTS `tangential history` (LIGGGHTS-PUBLIC `src/tangential_model_history.h`) differs in
+//! three conventions, which this model does not follow:
+//! - it adds `v_t dt` to the stored spring first and then *projects* the sum onto the tangent
+//!   plane (the normal part is dropped and the length is not restored); here the stored spring
+//!   is rotated, length kept, before the increment;
+//! - it caps the *spring* force `kt |ξ|` at `μ |Fn|` and adds the dashpot only while the spring
+//!   sticks (the total may then exceed `μ |Fn|`, and a slipping contact has no dashpot); here the
+//!   total `−kt ξ − ct v_t` is capped;
+//! - its cap takes `|Fn|` (the normal force with its damping, also while it pulls); here `Fn⁺`.
+//!
+//! The differences act only near the Coulomb limit and at the end of impacts; VALIDATION's
+//! LIGGGHTS funnel cross-check (issue #28) measures what they leave between the two codes.
 
 use nalgebra::Vector3;
 
