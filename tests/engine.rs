@@ -956,3 +956,15 @@ fn epsd2_results_change_only_with_the_engine_revision() {
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
+
+#[test]
+fn a_wall_of_a_material_the_world_was_not_built_for_is_refused() {
+    // The world was built with wall material 1 ("steel") only: a wall of material 0 would meet
+    // the particles through placeholder pair constants, so it is refused by name.
+    let mut world = Setup::new(vec![sphere_template()], 1e-5).build(false);
+    let wall = Box::new(HalfSpace::new(Vector3::z(), Vector3::zeros()));
+    let error = world.add_wall("floor", wall, 0, Vector3::zeros()).unwrap_err().to_string();
+    assert!(error.contains("floor") && error.contains("grain"), "{error}");
+    let wall = Box::new(HalfSpace::new(Vector3::z(), Vector3::zeros()));
+    assert!(world.add_wall("floor", wall, 1, Vector3::zeros()).is_ok());
+}

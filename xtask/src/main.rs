@@ -42,7 +42,7 @@ enum Task {
     Impact(tasks::impact::Args),
     /// Build a sphere clump (straw, hollow straw, film, or from a file) or report its mass properties.
     Clump(tasks::clump::Args),
-    /// Write the default angle-of-repose rig as STL.
+    /// Write an angle-of-repose rig as STL: the default one, or the one a scenario builds.
     Rig(tasks::rig::Args),
     /// Measure the angle of repose from pile images.
     Repose(tasks::repose::Args),

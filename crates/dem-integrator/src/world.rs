@@ -366,6 +366,8 @@ pub struct World<L: ContactLaw> {
     pub(crate) critical_pair: String,
     pub(crate) material_names: Vec<String>,
     pub(crate) n_materials: usize,
+    /// The wall materials whose pairs [`World::new`] set up ([`World::add_wall`] refuses others).
+    pub(crate) wall_materials: Vec<u16>,
     pub(crate) pair_table: Vec<L::Pair>,
     pub(crate) max_range: f64,
     pub(crate) templates: Vec<ParticleTemplate>,
@@ -635,6 +637,7 @@ impl<L: ContactLaw> World<L> {
             critical_pair,
             material_names: names,
             n_materials: n,
+            wall_materials: wall_materials.to_vec(),
             pair_table,
             max_range,
             templates,
@@ -691,6 +694,17 @@ impl<L: ContactLaw> World<L> {
             return Err(EngineError::invalid(
                 format!("wall `{name}` material"),
                 format!("index {material} out of range"),
+            ));
+        }
+        // Its pairs with the particles exist only if `new` was told of it; otherwise the table
+        // holds placeholders from another pair, which would be other physics without a word.
+        if !self.wall_materials.contains(&material) {
+            return Err(EngineError::invalid(
+                format!("wall `{name}` material"),
+                format!(
+                    "`{}` was not among the wall materials the world was built with",
+                    self.material_names[material as usize]
+                ),
             ));
         }
         if !velocity.iter().all(|v| v.is_finite()) {
