@@ -741,9 +741,9 @@ impl LawVisitor for BuildOnly<'_> {
 
 #[test]
 fn every_shipped_scenario_parses_and_builds() {
-    let dir = data_path("scenarios");
     let mut seen = 0;
-    for entry in std::fs::read_dir(&dir).unwrap() {
+    let dirs = [data_path("scenarios"), data_path("liggghts-aor")];
+    for entry in dirs.iter().flat_map(|dir| std::fs::read_dir(dir).unwrap()) {
         let path = entry.unwrap().path();
         if path.extension().is_none_or(|e| e != "ron") {
             continue;
@@ -758,7 +758,8 @@ fn every_shipped_scenario_parses_and_builds() {
         assert!(templates >= 1 && walls >= 1 && dt > 0.0, "{}", path.display());
         seen += 1;
     }
-    assert!(seen >= 8, "only {seen} scenarios");
+    // 8 in data/scenarios, 9 for the LIGGGHTS deck (3 mesh, 3 analytic, 3 straw).
+    assert!(seen >= 17, "only {seen} scenarios");
 }
 
 fn small_scenario_text() -> String {

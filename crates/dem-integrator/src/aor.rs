@@ -811,6 +811,14 @@ impl Default for Tolerances {
     }
 }
 
+impl Tolerances {
+    /// The thresholds for the straw-clump version of the deck: straws on the plate and
+    /// pile height within 6 %, the 8-flank mean within 4°.
+    pub fn clumps() -> Self {
+        Self { n_on_plate: 0.06, pile_height: 0.06, flank_mean_deg: 4.0 }
+    }
+}
+
 /// Ours against the reference on one case.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CaseComparison {

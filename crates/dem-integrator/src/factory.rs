@@ -1,8 +1,11 @@
 //! The particle factory: bodies generated over time in a region, never overlapping.
 //!
-//! Each insertion event (every `interval` seconds from `start`) inserts what is due: everything
-//! still missing up to `count` when no rate is given (LIGGGHTS `insert/pack` style), otherwise
-//! `⌊rate (t − start)⌋` minus what was inserted. A candidate body gets a particle type chosen so
+//! Each insertion event (every `interval` seconds from `start`) inserts what is due: with a
+//! `batch`, that many (the last event fewer; LIGGGHTS `insert/rate/region`, whose batch is
+//! `particlerate × insert_every × dt`; a body that finds no room waits, and since every later
+//! event still inserts at most `batch`, the pour ends later); with a `rate`, `⌊rate (t − start)⌋ + 1` minus what was inserted
+//! (one at `start`, then the rate; a shortfall is made up at the next event); with neither,
+//! everything still missing up to `count` (LIGGGHTS `insert/pack` style). A candidate body gets a particle type chosen so
 //! that the counts follow the fixed ratios (the type furthest behind its share), a scale from its
 //! size distribution (fixed, uniform, or sieve classes), a uniformly random orientation
 //! (Shoemake's method) and a centre of mass uniform in the region, shrunk by the body's bounding
@@ -92,7 +95,19 @@ impl InsertionRegion {
         }
     }
 
-    fn validate(&self) -> Result<(), EngineError> {
+    /// Whether `p` lies in the region (boundaries included; a disc holds no volume, so nothing).
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        match *self {
+            InsertionRegion::Box { min, max } => (0..3).all(|k| p[k] >= min[k] && p[k] <= max[k]),
+            InsertionRegion::Cylinder { centre, radius, z_min, z_max } => {
+                let (dx, dy) = (p.x - centre.x, p.y - centre.y);
+                p.z >= z_min && p.z <= z_max && dx * dx + dy * dy <= radius * radius
+            }
+            InsertionRegion::Disc { .. } => false,
+        }
+    }
+
+    pub(crate) fn validate(&self) -> Result<(), EngineError> {
         let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
         let ok = match self {
             Self::Box { min, max } => {
@@ -200,6 +215,8 @@ pub struct FactoryConfig {
     pub count: u64,
     /// Bodies per second; `None` inserts everything as soon as it fits.
     pub rate: Option<f64>,
+    /// Bodies per event (LIGGGHTS `insert/rate/region`'s batch); exclusive with `rate`.
+    pub batch: Option<u64>,
     /// First insertion time (s).
     pub start: f64,
     /// Time between insertion events (s).
@@ -264,6 +281,18 @@ impl Factory {
                 format!("{rate} per second must be positive"),
             ));
         }
+        if config.batch.is_some() && config.rate.is_some() {
+            return Err(EngineError::invalid(
+                "factory batch",
+                "give either a rate (bodies per second) or a batch (bodies per event), not both",
+            ));
+        }
+        if config.batch == Some(0) {
+            return Err(EngineError::invalid(
+                "factory batch",
+                "0 bodies per event inserts nothing",
+            ));
+        }
         if !config.start.is_finite() || !config.velocity.iter().all(|v| v.is_finite()) {
             return Err(EngineError::invalid("factory", "start and velocity must be finite"));
         }
@@ -321,10 +350,13 @@ impl Factory {
         let event = self.state.events;
         self.state.events += 1;
         self.state.next_time = self.config.start + self.config.interval * self.state.events as f64;
-        let target = match self.config.rate {
-            None => self.config.count,
-            Some(rate) => ((rate * (world.time() - self.config.start)).floor().max(0.0) as u64 + 1)
-                .min(self.config.count),
+        let target = match (self.config.batch, self.config.rate) {
+            (Some(batch), _) => self.inserted().saturating_add(batch).min(self.config.count),
+            (None, None) => self.config.count,
+            (None, Some(rate)) => {
+                ((rate * (world.time() - self.config.start)).floor().max(0.0) as u64 + 1)
+                    .min(self.config.count)
+            }
         };
         let due = target.saturating_sub(self.inserted());
         if due == 0 {
@@ -406,9 +438,9 @@ impl Factory {
                 inserted += 1;
                 continue 'bodies;
             }
-            // No room now. With a rate, wait for the next event; without one (fill once, as
-            // LIGGGHTS `insert/pack`), go on with the next body as LIGGGHTS does.
-            if self.config.rate.is_some() {
+            // No room now. With a rate or a batch, wait for the next event; without either
+            // (fill once, as LIGGGHTS `insert/pack`), go on with the next body as LIGGGHTS does.
+            if self.config.rate.is_some() || self.config.batch.is_some() {
                 break;
             }
         }

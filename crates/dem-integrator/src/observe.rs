@@ -266,6 +266,19 @@ pub fn rms_speed<L: ContactLaw>(world: &World<L>) -> f64 {
     (world.bodies().map(|b| b.velocity().norm_squared()).sum::<f64>() / n as f64).sqrt()
 }
 
+/// `√(Σ r_s³ |v_s|² / Σ r_s³)` over the spheres: the rms speed of the sphere centres, each
+/// weighted by its volume (LIGGGHTS's `sqrt(2 KE / M)` over atoms, for one density). Zero
+/// without spheres.
+pub fn sphere_kinetic_speed<L: ContactLaw>(world: &World<L>) -> f64 {
+    let (mut weighted, mut weight) = (0.0, 0.0);
+    for s in world.spheres() {
+        let w = s.radius * s.radius * s.radius;
+        weighted += w * s.velocity.norm_squared();
+        weight += w;
+    }
+    if weight > 0.0 { (weighted / weight).sqrt() } else { 0.0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,10 @@
 //! with its seed set to `aor::deck_seed(k)`, and, where LIGGGHTS is installed (`liggghts` on the
 //! PATH or `--liggghts BIN`), the deck itself with the same insertion seed, from a copy of the
 //! deck under the output directory (`in.aor` of `--deck`, the meshes of `data/rigs/`), on one
-//! process (`--np N`: under `mpirun`). The two codes alternate which goes first. Both final
+//! process (`--np N`: under `mpirun`). `--particle straw` runs the clump version instead: our
+//! `straw-plate-mur-<case>.ron` against `in.aor-straw` (7-sphere straws, LIGGGHTS
+//! `fix multisphere`), judged at the clump tolerances ([`aor::Tolerances::clumps`]); the deck
+//! recorded no straw runs, so it needs LIGGGHTS. The two codes alternate which goes first. Both final
 //! states are measured by `dem_integrator::aor` (the deck's `measure_aor.py`, reproduced).
 //! Without LIGGGHTS, the reference is the deck's own `results.json`, and the report says so.
 //!
@@ -38,6 +41,41 @@ pub enum Rig {
     Mesh,
     /// The analytic funnel and plate of the same dimensions (`plate-mur-<case>-analytic.ron`).
     Analytic,
+}
+
+/// Which particles the deck pours.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+pub enum Particle {
+    /// The deck's spheres (`plate-mur-<case>.ron`, `in.aor`).
+    Sphere,
+    /// Rigid 7-sphere 5 × 10 mm straws (`straw-plate-mur-<case>.ron`, `in.aor-straw`).
+    Straw,
+}
+
+impl Particle {
+    /// The prefix of our scenarios and of the output's case directories.
+    fn prefix(self) -> &'static str {
+        match self {
+            Particle::Sphere => "",
+            Particle::Straw => "straw-",
+        }
+    }
+
+    /// The LIGGGHTS input file in the deck directory.
+    fn deck_input(self) -> &'static str {
+        match self {
+            Particle::Sphere => "in.aor",
+            Particle::Straw => "in.aor-straw",
+        }
+    }
+
+    /// The pass thresholds (the issue's, for spheres and for clumps).
+    fn tolerances(self) -> aor::Tolerances {
+        match self {
+            Particle::Sphere => aor::Tolerances::default(),
+            Particle::Straw => aor::Tolerances::clumps(),
+        }
+    }
 }
 
 /// Command-line arguments.
@@ -76,6 +114,9 @@ pub struct Args {
     /// Our rig: the deck's meshes or the analytic twin.
     #[arg(long, value_enum, default_value_t = Rig::Mesh)]
     rig: Rig,
+    /// The particles: the deck's spheres, or 7-sphere straws (the clump version).
+    #[arg(long, value_enum, default_value_t = Particle::Sphere)]
+    particle: Particle,
     /// Reuse runs whose `aor.json` is already in the output directory.
     #[arg(long)]
     reuse: bool,
@@ -135,7 +176,16 @@ pub fn run(args: Args) -> Result<()> {
                 .with_context(|| format!("--cases: no case `{name}`; the deck has A, B, C"))
         })
         .collect::<Result<Vec<_>>>()?;
+    if args.particle == Particle::Straw && args.rig == Rig::Analytic {
+        bail!("--particle straw has no analytic twin; use the mesh rig");
+    }
     let liggghts = if args.no_liggghts { None } else { find_liggghts(args.liggghts.as_deref())? };
+    if args.particle == Particle::Straw && liggghts.is_none() {
+        bail!(
+            "--particle straw: the deck recorded no straw runs, so the comparison needs LIGGGHTS \
+             (`liggghts` on the PATH or --liggghts BIN; not run with --no-liggghts)"
+        );
+    }
     let results_json = args.deck.join("results.json");
     match &liggghts {
         Some(bin) => println!("LIGGGHTS: {} (runs beside ours, alternating)", bin.display()),
@@ -146,6 +196,7 @@ pub fn run(args: Args) -> Result<()> {
         ),
     }
     let settings = AorSettings::default();
+    let tolerances = args.particle.tolerances();
     let mut results = Vec::new();
     for (c, case) in cases.iter().enumerate() {
         let mut ours = Vec::new();
@@ -173,9 +224,8 @@ pub fn run(args: Args) -> Result<()> {
         let summary =
             |runs: &[Run]| CaseSummary::of(&runs.iter().map(|r| r.figures).collect::<Vec<_>>());
         let (ours_summary, reference_summary) = (summary(&ours), summary(&reference));
-        let comparison = ours_summary
-            .zip(reference_summary)
-            .map(|(o, r)| aor::compare(&o, &r, &aor::Tolerances::default()));
+        let comparison =
+            ours_summary.zip(reference_summary).map(|(o, r)| aor::compare(&o, &r, &tolerances));
         results.push(CaseResult {
             case: *case,
             ours,
@@ -209,7 +259,7 @@ fn run_dir(args: &Args, case: &DeckCase, code: Code, seed: u64) -> PathBuf {
         Code::Ours => format!("ours-{:?}", args.rig).to_lowercase(),
         Code::Liggghts => "liggghts".to_owned(),
     };
-    args.out.join(case.name).join(format!("{code}-{seed}"))
+    args.out.join(format!("{}{}", args.particle.prefix(), case.name)).join(format!("{code}-{seed}"))
 }
 
 /// A finished run kept in `dir` (its `run.json`), with `--reuse`.
@@ -258,8 +308,11 @@ fn run_ours(args: &Args, case: &DeckCase, seed: u64, settings: &AorSettings) -> 
         return Ok(run);
     }
     let suffix = if args.rig == Rig::Analytic { "-analytic" } else { "" };
-    let file =
-        args.scenario_dir.join(format!("plate-mur-{}{suffix}.ron", case.name.to_lowercase()));
+    let file = args.scenario_dir.join(format!(
+        "{}plate-mur-{}{suffix}.ron",
+        args.particle.prefix(),
+        case.name.to_lowercase()
+    ));
     let base = LoadedScenario::from_file(&file)?;
     let mut scenario = base.scenario.clone();
     scenario.seed = seed;
@@ -318,7 +371,8 @@ fn run_liggghts(
         std::fs::copy(&from, &to)
             .with_context(|| format!("copying {} to {}", from.display(), to.display()))
     };
-    copy(args.deck.join("in.aor"), dir.join("in.aor"))?;
+    let input = args.particle.deck_input();
+    copy(args.deck.join(input), dir.join(input))?;
     copy(args.meshes.join("aor-funnel.stl"), dir.join("meshes/funnel.stl"))?;
     copy(args.meshes.join("aor-plate.stl"), dir.join("meshes/plate.stl"))?;
     let vars = [
@@ -335,7 +389,7 @@ fn run_liggghts(
     } else {
         Command::new(bin)
     };
-    command.args(["-in", "in.aor", "-log", "log.liggghts"]);
+    command.args(["-in", input, "-log", "log.liggghts"]);
     for (name, value) in &vars {
         command.args(["-var", name, value]);
     }
@@ -420,14 +474,21 @@ fn spread(s: Option<aor::Spread>, scale: f64, digits: usize) -> String {
 fn write_outputs(args: &Args, results: &[CaseResult], reference_name: &str) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let tol = aor::Tolerances::default();
+    let tol = args.particle.tolerances();
     let mut md = format!(
-        "# LIGGGHTS cross-code check: funnel angle of repose, plate_mur set (issue #28)\n\n\
-         Ours: `{}/plate-mur-<case>{}.ron`, {} seed(s) per case. Reference: {reference_name}. \
-         Both measured by `dem_integrator::aor` (the deck's `measure_aor.py`). Pass: N on the \
+        "# LIGGGHTS cross-code check: funnel angle of repose, plate_mur set{} (issue #28)\n\n\
+         Ours: `{}/{}plate-mur-<case>{}.ron`, {} seed(s) per case. Reference: {reference_name}. \
+         Both measured by `dem_integrator::aor` (the deck's `measure_aor.py`{}). Pass: N on the \
          plate within {:.0} %, H within {:.0} %, the 8-flank mean within {}° (means over seeds).\n",
+        if args.particle == Particle::Straw { ", 7-sphere straws" } else { "" },
         args.scenario_dir.display(),
+        args.particle.prefix(),
         if args.rig == Rig::Analytic { "-analytic" } else { "" },
+        if args.particle == Particle::Straw {
+            "; N counts spheres, 7 to a straw, in both codes"
+        } else {
+            ""
+        },
         args.seeds,
         tol.n_on_plate * 100.0,
         tol.pile_height * 100.0,
@@ -516,8 +577,9 @@ fn write_outputs(args: &Args, results: &[CaseResult], reference_name: &str) -> R
         if !series.is_empty() {
             let title = format!("Case {}: h(r), highest top per 2R bin", c.name);
             let labels = Labels { title: &title, x: "r from the pile's axis [mm]", y: "h [mm]" };
-            plots::lines(&args.out.join(format!("profile-{}", c.name)), &labels, &series)?;
-            md += &format!("\n![h(r), case {0}](profile-{0}.png)\n", c.name);
+            let name = format!("profile-{}{}", args.particle.prefix(), c.name);
+            plots::lines(&args.out.join(&name), &labels, &series)?;
+            md += &format!("\n![h(r), case {}]({name}.png)\n", c.name);
         }
     }
     std::fs::write(args.out.join("report.md"), &md).context("writing report.md")?;
