@@ -1950,7 +1950,26 @@ fn run_with_law<L: ContactLaw + 'static>(
         if state.phase == Phase::Filling {
             factory.insert_due(&mut world)?;
         }
-        if let Err(e) = world.step() {
+        // As many steps as can go in one `World::run` (the bits of as many `World::step`s, with
+        // one pass over the bodies between two steps instead of two): up to the next step the
+        // loop looks at (a check, a snapshot, a requested stop, the end), and short of the next
+        // insertion event by a step's margin, since the factory reads it off the clock, a sum
+        // of steps.
+        let step = world.steps();
+        let to_multiple = |every: u64| every - step % every;
+        let mut steps = (max_steps - step).min(to_multiple(check_every));
+        if let Some(every) = vtu_every {
+            steps = steps.min(to_multiple(every));
+        }
+        if let Some(stop) = stop_steps {
+            steps = steps.min(stop - step);
+        }
+        if state.phase == Phase::Filling && !factory.done() {
+            let ahead = (factory.state().next_time - world.time()) / dt - 0.5;
+            let clear = if ahead.is_finite() && ahead >= 3.0 { ahead as u64 - 1 } else { 1 };
+            steps = steps.min(clear);
+        }
+        if let Err(e) = world.run(steps.max(1)) {
             let hint = if checkpoint_path.exists() {
                 format!("; the last good state is in {}", checkpoint_path.display())
             } else {
