@@ -41,6 +41,16 @@ impl fmt::Display for Border {
     }
 }
 
+/// "left", "left and top", "left, right and top".
+fn border_list(sides: &[Border]) -> String {
+    let names: Vec<String> = sides.iter().map(Border::to_string).collect();
+    match names.as_slice() {
+        [] => "outer".to_owned(),
+        [only] => only.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
 /// What can go wrong when reading an image, measuring a pile or rendering spheres.
 #[derive(Debug, thiserror::Error)]
 pub enum ReposeError {
@@ -98,13 +108,24 @@ pub enum ReposeError {
         /// Why the region found does not qualify.
         reason: String,
     },
-    /// The pile region reaches the image border, so its outline is incomplete.
+    /// The pile reaches the image border so that neither flank is whole within its band.
     #[error(
-        "the pile is cut by the image's {side} border: its outline is incomplete; reframe the photo"
+        "the pile is cut by the image's {} border so that no flank is whole within its band: \
+         nothing to measure; reframe the photo",
+        border_list(.sides)
     )]
     PileCutByBorder {
-        /// Which border the pile touches.
-        side: Border,
+        /// The borders the pile reaches (left, right, top, in that order).
+        sides: Vec<Border>,
+    },
+    /// Measuring one file failed: the file's name and the measurement's error.
+    #[error("{name}: {source}")]
+    InFile {
+        /// The file's name as given.
+        name: String,
+        /// What went wrong in it.
+        #[source]
+        source: Box<ReposeError>,
     },
     /// A flank has too few edge points in its band to fit a line.
     #[error(

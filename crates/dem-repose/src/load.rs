@@ -1,11 +1,11 @@
-//! Decoding PNG and JPEG images with their EXIF orientation applied.
+//! Decoding PNG and JPEG images with their EXIF orientation applied, and measuring a file.
 
 use std::io::Cursor;
 use std::path::Path;
 
 use image::{DynamicImage, ImageDecoder, ImageReader};
 
-use crate::ReposeError;
+use crate::{MeasureOptions, PileMeasurement, ReposeError, measure_pile};
 
 /// Decodes an in-memory PNG or JPEG (format guessed from the content) and applies its EXIF
 /// orientation, so the image is upright as a viewer would show it. `name` labels errors.
@@ -28,4 +28,20 @@ pub fn open_image(path: &Path) -> Result<DynamicImage, ReposeError> {
     let bytes =
         std::fs::read(path).map_err(|source| ReposeError::Io { name: name.clone(), source })?;
     decode_image(&bytes, &name)
+}
+
+/// Reads, decodes and measures one image file: the image (for an overlay) and its measurement.
+/// Every error names the file: reading and decoding errors do already, a measurement error comes
+/// wrapped in [`ReposeError::InFile`].
+pub fn measure_file(
+    path: &Path,
+    opts: &MeasureOptions,
+) -> Result<(DynamicImage, PileMeasurement), ReposeError> {
+    let image = open_image(path)?;
+    match measure_pile(&image, opts) {
+        Ok(m) => Ok((image, m)),
+        Err(source) => {
+            Err(ReposeError::InFile { name: path.display().to_string(), source: Box::new(source) })
+        }
+    }
 }

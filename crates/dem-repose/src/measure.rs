@@ -30,10 +30,22 @@ pub enum Polarity {
     Light,
 }
 
+impl Polarity {
+    /// The opposite polarity.
+    pub fn other(self) -> Self {
+        match self {
+            Polarity::Dark => Polarity::Light,
+            Polarity::Light => Polarity::Dark,
+        }
+    }
+}
+
 /// How the pile's class is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum PolarityChoice {
-    /// The background is the class filling the image's top rows; the pile is the other.
+    /// The background is the class holding most of the border pixels (top row, side columns over
+    /// the top 60 %); if no pile stands on a base in that polarity, the other one is tried (see
+    /// the crate docs).
     #[default]
     Auto,
     /// The pile is the dark class.
@@ -211,13 +223,14 @@ pub struct FlankFit {
 /// The result of measuring one pile image.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PileMeasurement {
-    /// The left flank.
-    pub left: FlankFit,
-    /// The right flank.
-    pub right: FlankFit,
-    /// Mean of the two flank angles, rad.
+    /// The left flank; `None` when the image border cuts it within its band (see `warnings`).
+    pub left: Option<FlankFit>,
+    /// The right flank; `None` when the image border cuts it within its band (see `warnings`).
+    pub right: Option<FlankFit>,
+    /// Mean of the measured flank angles (the one whole flank's angle when only one is), rad.
     pub mean_angle_rad: f64,
-    /// Its standard uncertainty (the base roll cancels in the mean), rad.
+    /// Its standard uncertainty (the base roll cancels in a two-flank mean; a single flank keeps
+    /// it), rad.
     pub mean_angle_sd_rad: f64,
     /// The base line used.
     pub base: BaseLine,
@@ -233,16 +246,69 @@ pub struct PileMeasurement {
     pub contour: Vec<[f32; 2]>,
     /// Original image width and height.
     pub image_size: [u32; 2],
+    /// What limits this measurement (a flank or the apex cut by the image border), empty when
+    /// the pile is whole in the frame.
+    pub warnings: Vec<MeasureWarning>,
+}
+
+/// A limitation of one measurement that does not prevent it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum MeasureWarning {
+    /// The image border cuts the pile below `flank`'s band (its toe): that flank is still
+    /// measured, from its whole band.
+    ToeCut {
+        /// The flank whose toe is cut.
+        flank: Flank,
+        /// The border that cuts it.
+        border: Border,
+    },
+    /// The image border cuts `flank` within its band: that flank is not measured and the mean
+    /// angle is the other flank's alone.
+    FlankCut {
+        /// The flank left out.
+        flank: Flank,
+        /// The border that cuts it.
+        border: Border,
+    },
+    /// The apex is cut by the top border: the height is the visible height, so the band is a
+    /// fraction of it rather than of the true apex height. (An apex cut by a side border is
+    /// refused: nothing tells how high the pile is.)
+    ApexCut,
+}
+
+impl std::fmt::Display for MeasureWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MeasureWarning::ToeCut { flank, border } => write!(
+                f,
+                "the {border} border cuts the {flank} flank's toe (below the band): measured from \
+                 its whole band"
+            ),
+            MeasureWarning::FlankCut { flank, border } => write!(
+                f,
+                "the {border} border cuts the {flank} flank within its band: not measured, the \
+                 angle is the other flank's"
+            ),
+            MeasureWarning::ApexCut => f.write_str(
+                "the apex is cut by the top border: height and band are taken from the visible \
+                 height",
+            ),
+        }
+    }
 }
 
 impl PileMeasurement {
-    /// Left flank angle in degrees.
-    pub fn left_deg(&self) -> f64 {
-        self.left.angle_rad.to_degrees()
+    /// Left flank angle in degrees (`None` when that flank is cut by the border).
+    pub fn left_deg(&self) -> Option<f64> {
+        self.left.as_ref().map(|f| f.angle_rad.to_degrees())
     }
-    /// Right flank angle in degrees.
-    pub fn right_deg(&self) -> f64 {
-        self.right.angle_rad.to_degrees()
+    /// Right flank angle in degrees (`None` when that flank is cut by the border).
+    pub fn right_deg(&self) -> Option<f64> {
+        self.right.as_ref().map(|f| f.angle_rad.to_degrees())
+    }
+    /// Whether both flanks were measured.
+    pub fn both_flanks(&self) -> bool {
+        self.left.is_some() && self.right.is_some()
     }
     /// Mean angle in degrees.
     pub fn mean_deg(&self) -> f64 {
@@ -284,13 +350,21 @@ impl Frame {
 }
 
 /// The pile-class region standing on a base: membership, size and per-height-row extents.
+#[derive(Clone)]
 struct Region {
     member: Vec<bool>,
     area: usize,
     height: f64,
     /// For each integer height row `k` (v in [k, k+1)): the extreme `u` of its pixels.
     rows: Vec<Option<(f64, f64)>>,
+    /// The first image border the region reaches (raster order), if any.
     border: Option<Border>,
+    /// Per height row: whether the row has a pixel in the image's first column.
+    cut_left: Vec<bool>,
+    /// Per height row: whether the row has a pixel in the image's last column.
+    cut_right: Vec<bool>,
+    /// Whether the region has a pixel in the image's top row.
+    touches_top: bool,
     /// Pixels within 2.5 px above the base.
     touching: usize,
     /// Width of the widest height row.
@@ -305,10 +379,19 @@ impl Region {
     }
 
     /// Narrows upwards like a pile: widths at 15, 40 and 65 % of the height strictly decrease, the
-    /// last below 85 % of the first (a plate or a backdrop band keeps its width).
+    /// last below 85 % of the first (a plate or a backdrop band keeps its width). Heights count
+    /// from the lowest row above every row the image border cuts (whose widths are not the pile's).
     fn is_hill(&self) -> bool {
+        let first_whole = (0..self.rows.len())
+            .rev()
+            .find(|&k| {
+                self.cut_left.get(k).is_some_and(|&c| c)
+                    || self.cut_right.get(k).is_some_and(|&c| c)
+            })
+            .map_or(0, |k| k + 1);
+        let span = self.height - first_whole as f64;
         let width = |f: f64| {
-            let k = (f * self.height) as usize;
+            let k = first_whole + (f * span) as usize;
             (k.saturating_sub(1)..=k + 1)
                 .filter_map(|j| self.width_at(j))
                 .fold(None, |m: Option<f64>, w| Some(m.map_or(w, |m| m.max(w))))
@@ -322,11 +405,80 @@ impl Region {
     fn width_at(&self, k: usize) -> Option<f64> {
         self.rows.get(k).copied().flatten().map(|(a, b)| b - a)
     }
+
+    /// Whether a height row in `rows` reaches the image border on the side of `flank`.
+    fn flank_cut_within(&self, flank: Flank, rows: std::ops::RangeInclusive<usize>) -> bool {
+        let cut = match flank {
+            Flank::Left => &self.cut_left,
+            Flank::Right => &self.cut_right,
+        };
+        rows.filter_map(|k| cut.get(k)).any(|&c| c)
+    }
+
+    /// The border on the side of `flank`.
+    fn flank_border(flank: Flank) -> Border {
+        match flank {
+            Flank::Left => Border::Left,
+            Flank::Right => Border::Right,
+        }
+    }
+
+    /// The image borders the region reaches: left, right, top, in that order.
+    fn borders(&self) -> Vec<Border> {
+        let mut sides = Vec::new();
+        if self.cut_left.iter().any(|&c| c) {
+            sides.push(Border::Left);
+        }
+        if self.cut_right.iter().any(|&c| c) {
+            sides.push(Border::Right);
+        }
+        if self.touches_top {
+            sides.push(Border::Top);
+        }
+        sides
+    }
 }
 
-/// The largest pile-class components touching the base from above: the best one that stays clear
-/// of the image border, and the largest one that does not (for the error message).
-fn regions_on(mask: &GrayImage, frame: &Frame) -> (Option<Region>, Option<Region>) {
+/// The pile-class components standing on a base, by how they meet the image border.
+struct RegionsOn {
+    /// The best region clear of the image border (the largest, or a pile cut from a funnel).
+    clear: Option<Region>,
+    /// The largest region reaching the left, right or top border (but not both sides).
+    cut: Option<Region>,
+    /// The largest region spanning the frame from side to side (a band, or a pile cut on both
+    /// sides): never measured, only named in errors.
+    spanning: Option<Region>,
+}
+
+impl RegionsOn {
+    /// The region of the given kind: clear of the border, or cut by it.
+    /// A region spanning the frame counts as cut when it narrows upwards like a pile (its toes cut
+    /// by both sides); a band keeps its width.
+    fn of_kind(self, kind: RegionKind) -> Option<Region> {
+        match kind {
+            RegionKind::Clear => self.clear,
+            RegionKind::Cut => {
+                let spanning = self.spanning.filter(Region::is_hill);
+                match (self.cut, spanning) {
+                    (Some(c), Some(s)) => Some(if s.area > c.area { s } else { c }),
+                    (c, s) => c.or(s),
+                }
+            }
+        }
+    }
+}
+
+/// Which regions a search accepts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RegionKind {
+    /// Only regions clear of the image border.
+    Clear,
+    /// Only regions reaching the left, right or top border (measured from their whole flanks).
+    Cut,
+}
+
+/// The pile-class components touching the base from above (see [`RegionsOn`]).
+fn regions_on(mask: &GrayImage, frame: &Frame) -> RegionsOn {
     let (w, h) = (mask.width() as usize, mask.height() as usize);
     let mut clipped = GrayImage::new(w as u32, h as u32);
     let mut vs = vec![0.0f64; w * h];
@@ -374,17 +526,23 @@ fn regions_on(mask: &GrayImage, frame: &Frame) -> (Option<Region>, Option<Region
             }
         }
     }
-    // A region spanning the image from side to side is a band (table, backdrop), not a pile.
+    let spans = |l: usize| sides[l].0 && sides[l].1;
     let largest = |want_border: bool| {
         (1..=count)
-            .filter(|&l| touching[l] > 0 && !(sides[l].0 && sides[l].1))
+            .filter(|&l| touching[l] > 0 && !spans(l))
             .filter(|&l| border[l].is_some() == want_border)
             .max_by_key(|&l| area[l])
     };
+    // A region spanning the image from side to side is a band (table, backdrop), not a pile.
+    let spanning_label =
+        (1..=count).filter(|&l| touching[l] > 0 && spans(l)).max_by_key(|&l| area[l]);
     let build = |label: usize| {
         let mut member = vec![false; w * h];
         let mut height: f64 = 0.0;
         let mut rows: Vec<Option<(f64, f64)>> = Vec::new();
+        let mut cut_left: Vec<bool> = Vec::new();
+        let mut cut_right: Vec<bool> = Vec::new();
+        let mut touches_top = false;
         for y in 0..h {
             for x in 0..w {
                 if labels.get_pixel(x as u32, y as u32)[0] as usize != label {
@@ -396,11 +554,16 @@ fn regions_on(mask: &GrayImage, frame: &Frame) -> (Option<Region>, Option<Region
                 let k = v.floor() as usize;
                 if rows.len() <= k {
                     rows.resize(k + 1, None);
+                    cut_left.resize(k + 1, false);
+                    cut_right.resize(k + 1, false);
                 }
                 rows[k] = Some(match rows[k] {
                     None => (u, u),
                     Some((a, b)) => (a.min(u), b.max(u)),
                 });
+                cut_left[k] |= x == 0;
+                cut_right[k] |= x + 1 == w;
+                touches_top |= y == 0;
             }
         }
         let widest = rows.iter().flatten().map(|(a, b)| b - a).fold(0.0, f64::max);
@@ -410,27 +573,34 @@ fn regions_on(mask: &GrayImage, frame: &Frame) -> (Option<Region>, Option<Region
             height,
             rows,
             border: border[label],
+            cut_left,
+            cut_right,
+            touches_top,
             touching: touching[label],
             widest,
         }
     };
     let clear = largest(false).map(&build);
-    let touching = largest(true).map(&build);
+    let cut = largest(true).map(&build);
+    let spanning = spanning_label.map(&build);
     // A pile joined to a funnel (or its stand) reaching the top border: cut at the neck.
-    let trimmed = touching
+    let trimmed = cut
         .as_ref()
         .filter(|r| r.border == Some(Border::Top))
         .and_then(|r| trim_neck(r, frame, w, h));
-    match (clear, trimmed) {
-        (Some(c), Some(t)) if t.area > c.area => (Some(t), touching),
-        (None, Some(t)) => (Some(t), touching),
-        (c, _) => (c, touching),
-    }
+    let clear = match (clear, trimmed) {
+        (Some(c), Some(t)) if t.area > c.area => Some(t),
+        (None, Some(t)) => Some(t),
+        (c, _) => c,
+    };
+    RegionsOn { clear, cut, spanning }
 }
 
 /// Cuts a region at its narrowest row between 30 % and 90 % of its height when that row is under 35 %
-/// of the widest (a funnel outlet buried in the apex, as in the fixed-funnel test), keeping what lies
-/// below. `None` if there is no such neck or the rest still touches a border.
+/// of the widest and the region stays that narrow (or widens) over at least 5 % of its height (10
+/// rows) above it: a funnel outlet buried in the apex, as in the fixed-funnel test, and not a cone
+/// whose apex is cut by the top border (which keeps narrowing up to it). Keeps what lies below.
+/// `None` if there is no such neck or the rest still touches a border.
 fn trim_neck(region: &Region, frame: &Frame, w: usize, h: usize) -> Option<Region> {
     // The top 10 % (at least 10 rows) is left out: rows there are cut short by the image border.
     let n = (region.height - (0.1 * region.height).max(10.0)).max(0.0) as usize;
@@ -440,8 +610,14 @@ fn trim_neck(region: &Region, frame: &Frame, w: usize, h: usize) -> Option<Regio
         return None;
     }
     // The lowest row as narrow as the neck (within 5 % + 2 px): the junction of pile and funnel.
-    let neck =
-        (lo..n).find(|&k| region.width_at(k).is_some_and(|wk| wk <= 1.05 * narrowest + 2.0))?;
+    let tolerance = 1.05 * narrowest + 2.0;
+    let neck = (lo..n).find(|&k| region.width_at(k).is_some_and(|wk| wk <= tolerance))?;
+    // A tube (or a widening funnel) above the neck, not the narrowing tip of a cut cone.
+    let stretch = (0.05 * region.height).max(10.0) as usize;
+    // (A cone's widths fall steadily, so its rows within the tolerance all lie just under `n`.)
+    if n < neck + stretch {
+        return None;
+    }
     let mut member = region.member.clone();
     let mut height: f64 = 0.0;
     let mut area = 0;
@@ -472,7 +648,18 @@ fn trim_neck(region: &Region, frame: &Frame, w: usize, h: usize) -> Option<Regio
     }
     let mut rows = region.rows.clone();
     rows.truncate(neck + 1);
-    Some(Region { member, area, height, rows, border: None, ..*region })
+    Some(Region {
+        member,
+        area,
+        height,
+        rows,
+        border: None,
+        cut_left: vec![false; neck + 1],
+        cut_right: vec![false; neck + 1],
+        touches_top: false,
+        touching: region.touching,
+        widest: region.widest,
+    })
 }
 
 /// Whether the region standing on the lower line ends in a plate below `rise` (the upper
@@ -518,31 +705,34 @@ fn detect_base(
     mask: &GrayImage,
     opts: &MeasureOptions,
     min_height: f64,
+    kind: RegionKind,
 ) -> Result<DetectedBase, ReposeError> {
     let candidates = base::hough_candidates(grad, opts.max_roll_rad, 12);
     if candidates.is_empty() {
         return Err(ReposeError::NoBaseLine { max_roll_deg: opts.max_roll_rad.to_degrees() });
     }
     let qualifies = |r: &Region| r.height >= min_height && r.stands_on_base() && r.is_hill();
+    let region_on = |line: &Line| regions_on(mask, &Frame::from_line(line)).of_kind(kind);
     // Candidates come strongest first: start from the best-supported line with a pile on it.
-    let mut cut: Option<(usize, Border)> = None;
+    let mut cut: Option<(usize, Vec<Border>)> = None;
     let mut start = None;
     for (i, line) in candidates.iter().enumerate() {
-        let (clear, touching) = regions_on(mask, &Frame::from_line(line));
-        if let Some(r) = clear.filter(&qualifies) {
+        let found = regions_on(mask, &Frame::from_line(line));
+        let others = [&found.cut, &found.spanning];
+        for r in others.into_iter().flatten().filter(|r| qualifies(r)) {
+            if cut.as_ref().is_none_or(|(a, _)| r.area > *a) {
+                cut = Some((r.area, r.borders()));
+            }
+        }
+        if let Some(r) = found.of_kind(kind).filter(&qualifies) {
             start = Some((i, r));
             break;
-        }
-        if let Some(r) = touching.filter(&qualifies)
-            && cut.is_none_or(|(a, _)| r.area > a)
-        {
-            cut = r.border.map(|b| (r.area, b));
         }
     }
     let Some((mut current, mut region)) = start else {
         return Err(match cut {
-            Some((_, side)) => ReposeError::PileCutByBorder { side },
-            None => ReposeError::NoPile {
+            Some((_, sides)) if kind == RegionKind::Clear => ReposeError::PileCutByBorder { sides },
+            _ => ReposeError::NoPile {
                 reason: format!(
                     "no hill-shaped pile-class region at least {min_height:.0} px tall stands on \
                      any of the {} near-horizontal edges found",
@@ -569,7 +759,7 @@ fn detect_base(
         below.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut moved = false;
         for &(drop, next) in &below {
-            let (Some(r), _) = regions_on(mask, &Frame::from_line(&candidates[next])) else {
+            let Some(r) = region_on(&candidates[next]) else {
                 continue;
             };
             if qualifies(&r) && r.height > region.height + 0.5 * drop && flank_continues(&r, drop) {
@@ -603,7 +793,7 @@ fn detect_base(
                 continue;
             }
             seen[next] = true;
-            if let (Some(r), _) = regions_on(mask, &Frame::from_line(&candidates[next]))
+            if let Some(r) = region_on(&candidates[next])
                 && r.height >= min_height
                 && r.is_hill()
             {
@@ -835,74 +1025,108 @@ pub fn measure_pile(
         .ok_or(ReposeError::UniformImage { spread, min: MIN_SPREAD })?;
     let contrast = split.high_mean - split.low_mean;
 
-    let polarity = match opts.polarity {
-        PolarityChoice::Dark => Polarity::Dark,
-        PolarityChoice::Light => Polarity::Light,
-        PolarityChoice::Auto => {
-            let strip = (wh as usize / 25).max(2);
-            let light =
-                g.data[..strip * ww as usize].iter().filter(|&&v| v > split.threshold).count();
-            if 2 * light >= strip * ww as usize { Polarity::Dark } else { Polarity::Light }
-        }
+    let border_upper = border_upper_fraction(&g, split.threshold);
+    let preferred = if border_upper >= 0.5 { Polarity::Dark } else { Polarity::Light };
+    let polarities: Vec<Polarity> = match opts.polarity {
+        PolarityChoice::Dark => vec![Polarity::Dark],
+        PolarityChoice::Light => vec![Polarity::Light],
+        PolarityChoice::Auto => vec![preferred, preferred.other()],
     };
-    let mut mask = GrayImage::new(ww, wh);
-    for (i, p) in mask.pixels_mut().enumerate() {
-        let upper = g.data[i] > split.threshold;
-        if upper == (polarity == Polarity::Light) {
-            *p = Luma([255]);
-        }
-    }
     // Morphological opening then closing removes texture specks and fills pinholes.
     let radius = ((ww.min(wh) as f64 / 400.0).round() as u8).max(1);
-    let mask = imageproc::morphology::close(
-        &imageproc::morphology::open(&mask, imageproc::distance_transform::Norm::L2, radius),
-        imageproc::distance_transform::Norm::L2,
-        radius,
-    );
+    let mask_of = |polarity: Polarity| {
+        let mut mask = GrayImage::new(ww, wh);
+        for (i, p) in mask.pixels_mut().enumerate() {
+            let upper = g.data[i] > split.threshold;
+            if upper == (polarity == Polarity::Light) {
+                *p = Luma([255]);
+            }
+        }
+        imageproc::morphology::close(
+            &imageproc::morphology::open(&mask, imageproc::distance_transform::Norm::L2, radius),
+            imageproc::distance_transform::Norm::L2,
+            radius,
+        )
+    };
+    let masks: Vec<(Polarity, GrayImage)> = polarities.iter().map(|&p| (p, mask_of(p))).collect();
     let min_height = (0.02 * f64::from(wh)).max(8.0);
 
     let grad = Gradients::new(&g, contrast);
-    let (frame, line, slope_se) = match opts.base {
-        BaseChoice::Detect => {
-            let d = detect_base(&grad, &mask, opts, min_height)?;
-            (d.frame, d.line, d.slope_se)
-        }
+    let given_line = match opts.base {
+        BaseChoice::Detect => None,
         BaseChoice::Given { first, second } => {
             let to_work = |p: [f64; 2]| ((p[0] + 0.5) / sx - 0.5, (p[1] + 0.5) / sy - 0.5);
             let (a, b) = (to_work(first), to_work(second));
             let slope = (b.1 - a.1) / (b.0 - a.0);
             let x_c = (f64::from(ww) - 1.0) / 2.0;
-            let line = Line { x_c, y_c: a.1 + slope * (x_c - a.0), slope };
-            (Frame::from_line(&line), line, 0.0)
+            Some(Line { x_c, y_c: a.1 + slope * (x_c - a.0), slope })
         }
     };
-    let (clear, touching) = regions_on(&mask, &frame);
-    let region = match (clear, touching) {
-        (Some(r), _) if r.height >= min_height => r,
-        (_, Some(t)) if t.height >= min_height => {
-            return Err(ReposeError::PileCutByBorder { side: t.border.unwrap_or(Border::Top) });
+    // A pile clear of the border in either polarity beats one cut by it; the preferred polarity
+    // (from the border statistics) is tried first each time. The first error is the one reported.
+    let mut first_error = None;
+    let mut located = None;
+    'search: for kind in [RegionKind::Clear, RegionKind::Cut] {
+        for (polarity, mask) in &masks {
+            match locate_pile(&grad, mask, opts, min_height, kind, given_line) {
+                Ok(found) => {
+                    located = Some((*polarity, found));
+                    break 'search;
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
         }
-        (c, _) => {
-            return Err(ReposeError::NoPile {
-                reason: match c {
-                    Some(r) => format!(
-                        "the region on the base is only {:.0} px tall (working resolution), \
-                         {min_height:.0} px needed",
-                        r.height
-                    ),
-                    None => "no pile-class region stands on the base line".to_owned(),
-                },
-            });
-        }
+    }
+    let Some((polarity, Located { frame, line, slope_se, region })) = located else {
+        return Err(first_error.unwrap_or(ReposeError::NoPile {
+            reason: "no pile-class region stands on the base line".to_owned(),
+        }));
     };
     let height = region.height;
     let band = (opts.band.lo * height, opts.band.hi * height);
+    let (k_lo, k_hi) = (band.0.ceil() as usize, band.1.floor() as usize);
+    let mut warnings = Vec::new();
+    // An apex cut by a side border leaves the height, hence every band, unknown: refused.
+    let top_row = region.rows.len().saturating_sub(1);
+    let apex_rows = top_row.saturating_sub(1)..=top_row;
+    if region.flank_cut_within(Flank::Left, apex_rows.clone())
+        || region.flank_cut_within(Flank::Right, apex_rows)
+    {
+        return Err(ReposeError::PileCutByBorder { sides: region.borders() });
+    }
+    if region.touches_top {
+        warnings.push(MeasureWarning::ApexCut);
+    }
+    let mut whole = Vec::new();
+    for flank in [Flank::Left, Flank::Right] {
+        let border = Region::flank_border(flank);
+        if region.flank_cut_within(flank, k_lo.saturating_sub(1)..=k_hi + 1) {
+            warnings.push(MeasureWarning::FlankCut { flank, border });
+        } else {
+            // Rows within 3 px of the base are the base edge's blur, not the pile's toe.
+            if region.flank_cut_within(flank, 3..=k_lo) {
+                warnings.push(MeasureWarning::ToeCut { flank, border });
+            }
+            whole.push(flank);
+        }
+    }
+    if whole.is_empty() {
+        return Err(ReposeError::PileCutByBorder { sides: region.borders() });
+    }
     // Edges are located on an image flattened from above the base only: below it, the plate and
     // the table are albedos the two-class illumination model does not know.
     let g = grey::flatten_where(&raw, |x, y| frame.uv(x as f64, y as f64).1 > 2.0)
         .smoothed(opts.smoothing_sigma_px);
-    let left = fit_flank(&g, &frame, &region, Flank::Left, band, opts, contrast)?;
-    let right = fit_flank(&g, &frame, &region, Flank::Right, band, opts, contrast)?;
+    let fit_whole = |flank: Flank| {
+        whole
+            .contains(&flank)
+            .then(|| fit_flank(&g, &frame, &region, flank, band, opts, contrast))
+            .transpose()
+    };
+    let left = fit_whole(Flank::Left)?;
+    let right = fit_whole(Flank::Right)?;
 
     let roll_sd = slope_se / (1.0 + line.slope * line.slope);
     let build = |flank: Flank, r: &FlankResult| {
@@ -932,8 +1156,16 @@ pub fn measure_pile(
             fit_sd,
         )
     };
-    let (left_fit, left_sd) = build(Flank::Left, &left);
-    let (right_fit, right_sd) = build(Flank::Right, &right);
+    let left = left.map(|r| build(Flank::Left, &r));
+    let right = right.map(|r| build(Flank::Right, &r));
+    // Both flanks: the roll cancels in the mean. One flank: its own uncertainty, roll included.
+    let (mean_angle_rad, mean_angle_sd_rad) = match (&left, &right) {
+        (Some((l, l_sd)), Some((r, r_sd))) => {
+            (0.5 * (l.angle_rad + r.angle_rad), 0.5 * l_sd.hypot(*r_sd))
+        }
+        (Some((only, _)), None) | (None, Some((only, _))) => (only.angle_rad, only.angle_sd_rad),
+        (None, None) => return Err(ReposeError::PileCutByBorder { sides: region.borders() }),
+    };
 
     let (w, h) = (ww as usize, wh as usize);
     let mut contour = Vec::new();
@@ -970,10 +1202,10 @@ pub fn measure_pile(
     let base_right = [f64::from(w0) - 1.0, p[1] + slope_original * (f64::from(w0) - 1.0 - p[0])];
     let roll_rad = (-(base_right[1] - base_left[1])).atan2(base_right[0] - base_left[0]);
     Ok(PileMeasurement {
-        mean_angle_rad: 0.5 * (left_fit.angle_rad + right_fit.angle_rad),
-        mean_angle_sd_rad: 0.5 * left_sd.hypot(right_sd),
-        left: left_fit,
-        right: right_fit,
+        mean_angle_rad,
+        mean_angle_sd_rad,
+        left: left.map(|f| f.0),
+        right: right.map(|f| f.0),
         base: BaseLine { left: base_left, right: base_right, roll_rad, roll_sd_rad: roll_sd },
         height_px: height * sy,
         band: opts.band,
@@ -981,7 +1213,84 @@ pub fn measure_pile(
         band_lines: [band_line(band.0), band_line(band.1)],
         contour,
         image_size: [w0, h0],
+        warnings,
     })
+}
+
+/// The fraction of the border pixels in Otsu's upper class: the top row and the first and last
+/// columns over the top 60 % of the rows (below, a table or the plate may fill the sides).
+fn border_upper_fraction(g: &Grey, threshold: f32) -> f64 {
+    let (w, h) = (g.width, g.height);
+    let side_rows = ((0.6 * h as f64).ceil() as usize).clamp(1, h);
+    let mut upper = 0usize;
+    let mut total = 0usize;
+    let mut count = |v: f32| {
+        total += 1;
+        if v > threshold {
+            upper += 1;
+        }
+    };
+    for x in 0..w {
+        count(g.at(x, 0));
+    }
+    for y in 1..side_rows {
+        count(g.at(0, y));
+        count(g.at(w - 1, y));
+    }
+    if total == 0 { 0.5 } else { upper as f64 / total as f64 }
+}
+
+/// A located pile: the base (frame, line, roll standard error) and the region standing on it.
+struct Located {
+    frame: Frame,
+    line: Line,
+    slope_se: f64,
+    region: Region,
+}
+
+/// Finds the base (detected, or `given`) and the pile region of the given kind standing on it in
+/// one polarity's mask.
+fn locate_pile(
+    grad: &Gradients,
+    mask: &GrayImage,
+    opts: &MeasureOptions,
+    min_height: f64,
+    kind: RegionKind,
+    given: Option<Line>,
+) -> Result<Located, ReposeError> {
+    let (frame, line, slope_se) = match given {
+        Some(line) => (Frame::from_line(&line), line, 0.0),
+        None => {
+            let d = detect_base(grad, mask, opts, min_height, kind)?;
+            (d.frame, d.line, d.slope_se)
+        }
+    };
+    let found = regions_on(mask, &frame);
+    let cut_tall = found
+        .cut
+        .iter()
+        .chain(&found.spanning)
+        .filter(|r| r.height >= min_height)
+        .max_by_key(|r| r.area)
+        .map(Region::borders);
+    match found.of_kind(kind) {
+        Some(region) if region.height >= min_height => {
+            Ok(Located { frame, line, slope_se, region })
+        }
+        other => Err(match (kind, cut_tall) {
+            (RegionKind::Clear, Some(sides)) => ReposeError::PileCutByBorder { sides },
+            _ => ReposeError::NoPile {
+                reason: match other {
+                    Some(r) => format!(
+                        "the region on the base is only {:.0} px tall (working resolution), \
+                         {min_height:.0} px needed",
+                        r.height
+                    ),
+                    None => "no pile-class region stands on the base line".to_owned(),
+                },
+            },
+        }),
+    }
 }
 
 #[cfg(test)]
@@ -1023,8 +1332,8 @@ mod tests {
     fn ideal_triangle_angles_and_base() {
         let m = measure_pile(&triangle(35.0, 55.0), &MeasureOptions::default()).unwrap();
         // Exact anti-aliased edges: the only error is 1/16-level quantisation, far below 0.05°.
-        assert!((m.left_deg() - 35.0).abs() < 0.05, "{}", m.left_deg());
-        assert!((m.right_deg() - 55.0).abs() < 0.05, "{}", m.right_deg());
+        assert!((m.left_deg().unwrap() - 35.0).abs() < 0.05, "{}", m.left_deg().unwrap());
+        assert!((m.right_deg().unwrap() - 55.0).abs() < 0.05, "{}", m.right_deg().unwrap());
         assert!(
             m.base_roll_deg().abs() < 0.02 && (m.base.left[1] - 150.0).abs() < 0.1,
             "{:?}",
@@ -1032,8 +1341,9 @@ mod tests {
         );
         assert!((m.height_px - 90.271).abs() < 1.5, "{}", m.height_px);
         assert_eq!(m.polarity, Polarity::Dark);
-        assert_eq!(m.left.sampling, Sampling::AcrossBase);
-        assert_eq!(m.right.sampling, Sampling::AlongBase);
+        assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+        assert_eq!(m.left.as_ref().unwrap().sampling, Sampling::AcrossBase);
+        assert_eq!(m.right.as_ref().unwrap().sampling, Sampling::AlongBase);
     }
 
     #[test]

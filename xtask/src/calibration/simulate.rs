@@ -316,8 +316,17 @@ pub fn measure(
                 continue;
             }
         };
+        // A silhouette has a margin all round, so both flanks are whole; if one is not, the view
+        // is reported and skipped like any other unmeasurable one.
+        let (Some(left_deg), Some(right_deg)) = (measured.left_deg(), measured.right_deg()) else {
+            failures.push(format!(
+                "azimuth {:.0}°: a flank is cut by the border",
+                azimuth_rad.to_degrees()
+            ));
+            continue;
+        };
         azimuth_angles_deg.push(measured.mean_deg());
-        flank_angles_deg.push((measured.left_deg(), measured.right_deg()));
+        flank_angles_deg.push((left_deg, right_deg));
         if let Some(out) = overlay_dir {
             std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
             let drawn = dem_repose::draw_overlay(&image, &measured);
