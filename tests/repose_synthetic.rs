@@ -9,10 +9,17 @@
 //! camera roll up to 2°, blurred (Gaussian σ 0.8–2 px), with sensor noise (σ 2–6 grey levels) and
 //! saved as JPEG (quality 75–92). Dark piles on light backgrounds and light piles on dark ones, the
 //! latter with a plate that segments as pile, so both base-detection cases are exercised.
+//!
+//! The batch test (issue 31) writes such photos to `target/tmp/repose-batch/` and measures them as
+//! files: backdrops of both tones, a board in front of a wall of the other tone (the wall on the top
+//! row, the board behind the pile), camera rolls of ±2.6–2.8°, piles cut by the border at the toe,
+//! one flank or the apex, and piles that must be refused by file name. Overlays of the measured ones
+//! go to `target/tmp/repose-batch/overlays/`.
 
 use dem_repose::{
-    Border, Flank, GeometricOptions, MeasureOptions, ReposeError, SilhouetteOptions, Sphere,
-    decode_image, draw_overlay, geometric_angle, mean_sd, measure_pile, render_silhouette,
+    Border, Flank, GeometricOptions, MeasureOptions, MeasureWarning, ReposeError,
+    SilhouetteOptions, Sphere, decode_image, draw_overlay, geometric_angle, mean_sd, measure_pile,
+    render_silhouette,
 };
 use image::codecs::jpeg::JpegEncoder;
 use image::codecs::png::PngEncoder;
@@ -42,6 +49,9 @@ struct Scene {
     funnel: bool,
     /// A backdrop edge behind the pile at this fraction of its height (darker below it).
     backdrop: Option<f64>,
+    /// A wall of the other tone above the backdrop board, down to this fraction of the image
+    /// height from the top (a dark board in front of a light wall, or the reverse).
+    wall_above: Option<f64>,
     seed: u64,
 }
 
@@ -66,6 +76,7 @@ impl Scene {
             pile: true,
             funnel: false,
             backdrop: None,
+            wall_above: None,
             seed: 1000 + index,
         }
     }
@@ -213,6 +224,9 @@ fn render(scene: &Scene) -> RgbImage {
                         let n = value_noise(sx, sy, 5.0, seed)
                             + 0.5 * value_noise(sx, sy, 17.0, seed ^ 7);
                         (pile * (1.0 + 0.22 * n), [1.08, 1.0, 0.85])
+                    } else if scene.wall_above.is_some_and(|f| sy < f * hf) {
+                        let wall = if scene.dark_pile { 0.3 } else { 0.8 };
+                        (wall * (1.0 + 0.04 * value_noise(sx, sy, 30.0, seed ^ 19)), [1.0; 3])
                     } else if sy < base_y {
                         let strip =
                             scene.backdrop.is_some_and(|f| base_y - sy < f * profile.height);
@@ -334,29 +348,29 @@ fn synthetic_photos_give_their_flank_angles() {
     let mut report = String::new();
     for (i, scene, m) in &results {
         let (l, r) = (scene.left_deg, scene.right_deg);
-        let (el, er) = (m.left_deg() - l, m.right_deg() - r);
+        let (el, er) = (m.left_deg().unwrap() - l, m.right_deg().unwrap() - r);
         let roll_error = m.base_roll_deg() - scene.roll_deg;
         report += &format!(
             "scene {i:2}: left {l:.0}° → {:.2}° ({el:+.2}), right {r:.0}° → {:.2}° ({er:+.2}), \
              roll {:+.2}° → {:+.3}°, R² {:.4}/{:.4}, sd {:.2}/{:.2}°, {} {:?}/{:?}\n",
-            m.left_deg(),
-            m.right_deg(),
+            m.left_deg().unwrap(),
+            m.right_deg().unwrap(),
             scene.roll_deg,
             m.base_roll_deg(),
-            m.left.r_squared,
-            m.right.r_squared,
-            m.left.angle_sd_rad.to_degrees(),
-            m.right.angle_sd_rad.to_degrees(),
+            m.left.as_ref().unwrap().r_squared,
+            m.right.as_ref().unwrap().r_squared,
+            m.left.as_ref().unwrap().angle_sd_rad.to_degrees(),
+            m.right.as_ref().unwrap().angle_sd_rad.to_degrees(),
             if scene.dark_pile { "dark" } else { "light" },
-            m.left.sampling,
-            m.right.sampling,
+            m.left.as_ref().unwrap().sampling,
+            m.right.as_ref().unwrap().sampling,
         );
         // The base must be found to well under the flank tolerance: a roll error moves both flanks.
         assert!(roll_error.abs() < 0.2, "scene {i}: roll {roll_error:+.3}° off\n{report}");
         errors.push(el);
         errors.push(er);
-        z_scores.push(el / m.left.angle_sd_rad.to_degrees());
-        z_scores.push(er / m.right.angle_sd_rad.to_degrees());
+        z_scores.push(el / m.left.as_ref().unwrap().angle_sd_rad.to_degrees());
+        z_scores.push(er / m.right.as_ref().unwrap().angle_sd_rad.to_degrees());
     }
     println!("{report}");
     let mae = errors.iter().map(|e| e.abs()).sum::<f64>() / errors.len() as f64;
@@ -378,9 +392,16 @@ fn funnel_buried_in_the_apex_is_cut_off_at_the_neck() {
         let scene = Scene { funnel: true, ..Scene::new(l, r, 20 + i as u64) };
         let m = measure_pile(&photo(&scene), &MeasureOptions::default())
             .unwrap_or_else(|e| panic!("funnel scene {i}: {e}"));
-        println!("funnel scene {i}: {:.2}/{:.2}° for {l}/{r}°", m.left_deg(), m.right_deg());
+        println!(
+            "funnel scene {i}: {:.2}/{:.2}° for {l}/{r}°",
+            m.left_deg().unwrap(),
+            m.right_deg().unwrap()
+        );
         // The synthetic-photo tolerance (no flank off by more than 1°) holds with the funnel too.
-        assert!((m.left_deg() - l).abs() <= 1.0 && (m.right_deg() - r).abs() <= 1.0, "{i}: {m:?}");
+        assert!(
+            (m.left_deg().unwrap() - l).abs() <= 1.0 && (m.right_deg().unwrap() - r).abs() <= 1.0,
+            "{i}: {m:?}"
+        );
     }
 }
 
@@ -396,15 +417,17 @@ fn backdrop_edge_behind_the_pile_is_not_the_base() {
     let apex = profile.height - profile.rounding * 2f64.ln();
     println!(
         "backdrop scene: {:.2}/{:.2}° roll {:+.2}°, height {:.1} px for {apex:.1}",
-        m.left_deg(),
-        m.right_deg(),
+        m.left_deg().unwrap(),
+        m.right_deg().unwrap(),
         m.base_roll_deg(),
         m.height_px
     );
     // The backdrop edge is parallel to the plate, so the angles cannot tell: the height does.
     assert!((m.height_px - apex).abs() < 3.0, "base on the backdrop edge: {:?}", m.base);
     assert!((m.base_roll_deg() - scene.roll_deg).abs() < 0.2, "{:?}", m.base);
-    assert!((m.left_deg() - 64.0).abs() <= 1.0 && (m.right_deg() - 60.0).abs() <= 1.0);
+    assert!(
+        (m.left_deg().unwrap() - 64.0).abs() <= 1.0 && (m.right_deg().unwrap() - 60.0).abs() <= 1.0
+    );
 }
 
 #[test]
@@ -418,14 +441,16 @@ fn downscaled_analysis_reports_original_pixels() {
     let apex = profile.height - profile.rounding * 2f64.ln();
     println!(
         "downscaled: {:.2}/{:.2}°, height {:.1} px for {apex:.1}",
-        m.left_deg(),
-        m.right_deg(),
+        m.left_deg().unwrap(),
+        m.right_deg().unwrap(),
         m.height_px
     );
     assert_eq!(m.image_size, [720, 480]);
     // A third of the full-resolution precision is still well inside the 1° flank tolerance;
     // the height to 2 working pixels (3 original).
-    assert!((m.left_deg() - 41.0).abs() <= 1.0 && (m.right_deg() - 47.0).abs() <= 1.0);
+    assert!(
+        (m.left_deg().unwrap() - 41.0).abs() <= 1.0 && (m.right_deg().unwrap() - 47.0).abs() <= 1.0
+    );
     assert!((m.height_px - apex).abs() < 3.0);
     let base_mid = 0.5 * (m.base.left[1] + m.base.right[1]);
     assert!((base_mid - 0.78 * 480.0).abs() < 1.5, "base at {base_mid}");
@@ -437,7 +462,10 @@ fn png_input_and_overlay() {
     let rgb = render(&scene);
     let image = decode_image(&png_bytes(&rgb), "synthetic.png").expect("PNG decodes");
     let m = measure_pile(&image, &MeasureOptions::default()).expect("measures");
-    assert!((m.left_deg() - 35.0).abs() < 1.0 && (m.right_deg() - 50.0).abs() < 1.0, "{m:?}");
+    assert!(
+        (m.left_deg().unwrap() - 35.0).abs() < 1.0 && (m.right_deg().unwrap() - 50.0).abs() < 1.0,
+        "{m:?}"
+    );
     let overlay = draw_overlay(&image, &m);
     assert_eq!(overlay.dimensions(), rgb.dimensions());
     let red = overlay.pixels().filter(|p| p[0] == 255 && p[1] == 30 && p[2] == 30).count();
@@ -468,7 +496,10 @@ fn exif_orientation_is_applied() {
     let image = decode_image(&bytes, "rotated.jpg").expect("decodes");
     assert_eq!((image.width(), image.height()), upright.dimensions());
     let m = measure_pile(&image, &MeasureOptions::default()).expect("measures the upright pile");
-    assert!((m.left_deg() - 40.0).abs() < 1.0 && (m.right_deg() - 52.0).abs() < 1.0, "{m:?}");
+    assert!(
+        (m.left_deg().unwrap() - 40.0).abs() < 1.0 && (m.right_deg().unwrap() - 52.0).abs() < 1.0,
+        "{m:?}"
+    );
 }
 
 /// Spheres of radius `r` lining the inside of a cone of base radius `base` and angle `angle`: rings
@@ -518,8 +549,8 @@ fn silhouettes_of_sphere_cones_agree_with_the_geometric_measure() {
                 .unwrap_or_else(|e| panic!("cone {angle}° azimuth {azimuth}°: {e}"));
             report += &format!(
                 "cone {angle}° az {azimuth:3}°: image {:.2}/{:.2} mean {:.2}°, geometric {:.2}° (sector sd {:.2}°)\n",
-                m.left_deg(),
-                m.right_deg(),
+                m.left_deg().unwrap(),
+                m.right_deg().unwrap(),
                 m.mean_deg(),
                 geometric.angle_rad.to_degrees(),
                 geometric.sector_sd_rad.to_degrees()
@@ -545,8 +576,8 @@ fn expect_err(image: &DynamicImage, what: &str) -> ReposeError {
     match measure_pile(image, &MeasureOptions::default()) {
         Ok(m) => panic!(
             "{what}: measured {:.1}°/{:.1}° instead of an error",
-            m.left_deg(),
-            m.right_deg()
+            m.left_deg().unwrap(),
+            m.right_deg().unwrap()
         ),
         Err(e) => {
             println!("{what}: {e}");
@@ -617,11 +648,212 @@ fn plate_without_pile_is_no_pile() {
     assert!(matches!(e, ReposeError::NoPile { .. } | ReposeError::NoBaseLine { .. }), "{e}");
 }
 
+/// What one photo of the batch must give.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Expected {
+    /// Measured: which flanks (the others are cut) and which warnings, by kind.
+    Measured { left: bool, right: bool, toe_cut: bool, flank_cut: bool, apex_cut: bool },
+    /// Refused, with an error naming the file.
+    Refused,
+}
+
+const WHOLE: Expected = Expected::Measured {
+    left: true,
+    right: true,
+    toe_cut: false,
+    flank_cut: false,
+    apex_cut: false,
+};
+
+/// The batch: dark and light backdrops, boards in front of a wall of the other tone, rolled
+/// cameras, and piles cut by the border (toe, one flank, apex, both flanks, nearly all of it).
+fn batch_scenes() -> Vec<(&'static str, Scene, Expected)> {
+    let light = |l, r, i| Scene { dark_pile: true, ..Scene::new(l, r, i) };
+    let dark = |l, r, i| Scene { dark_pile: false, ..Scene::new(l, r, i) };
+    let toe = Expected::Measured {
+        left: true,
+        right: true,
+        toe_cut: true,
+        flank_cut: false,
+        apex_cut: false,
+    };
+    let only_right = Expected::Measured {
+        left: false,
+        right: true,
+        toe_cut: false,
+        flank_cut: true,
+        apex_cut: false,
+    };
+    let only_left = Expected::Measured {
+        left: true,
+        right: false,
+        toe_cut: false,
+        flank_cut: true,
+        apex_cut: false,
+    };
+    let apex = Expected::Measured {
+        left: true,
+        right: true,
+        toe_cut: false,
+        flank_cut: false,
+        apex_cut: true,
+    };
+    vec![
+        ("light-backdrop-a", light(36.0, 44.0, 40), WHOLE),
+        ("light-backdrop-b", light(58.0, 52.0, 41), WHOLE),
+        ("dark-backdrop-a", dark(40.0, 47.0, 42), WHOLE),
+        ("dark-backdrop-b", dark(63.0, 57.0, 43), WHOLE),
+        ("dark-board-light-wall", Scene { wall_above: Some(0.15), ..dark(45.0, 50.0, 44) }, WHOLE),
+        ("light-board-dark-wall", Scene { wall_above: Some(0.15), ..light(33.0, 38.0, 45) }, WHOLE),
+        ("dark-backdrop-roll-plus", Scene { roll_deg: 2.8, ..dark(42.0, 48.0, 46) }, WHOLE),
+        ("light-backdrop-roll-minus", Scene { roll_deg: -2.6, ..light(50.0, 44.0, 47) }, WHOLE),
+        ("toe-cut-left", Scene { shift: -0.16, ..light(40.0, 40.0, 48) }, toe),
+        ("toe-cut-both", Scene { size: 1.8, roll_deg: 0.0, ..light(25.0, 25.0, 49) }, toe),
+        ("flank-cut-left", Scene { shift: -0.3, ..light(30.0, 30.0, 55) }, only_right),
+        ("flank-cut-right", Scene { shift: 0.3, ..dark(35.0, 38.0, 51) }, only_left),
+        ("apex-cut", Scene { size: 1.8, ..light(66.0, 70.0, 52) }, apex),
+        ("flanks-cut-both", Scene { size: 2.5, ..light(20.0, 20.0, 53) }, Expected::Refused),
+        ("nearly-out-of-frame", Scene { shift: -0.75, ..dark(30.0, 30.0, 54) }, Expected::Refused),
+    ]
+}
+
+/// The photos written to `dir` (JPEG, each scene's quality), plus an undecodable file.
+fn write_batch(dir: &std::path::Path) -> Vec<(std::path::PathBuf, Option<Scene>, Expected)> {
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).expect("clearing the batch directory");
+    }
+    std::fs::create_dir_all(dir).expect("creating the batch directory");
+    let scenes = batch_scenes();
+    let rendered: Vec<Vec<u8>> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..2)
+            .map(|t| {
+                let scenes = &scenes;
+                scope.spawn(move || {
+                    scenes
+                        .iter()
+                        .enumerate()
+                        .skip(t)
+                        .step_by(2)
+                        .map(|(i, (_, scene, _))| {
+                            (i, jpeg_bytes(&render(scene), scene.jpeg_quality, None))
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        let mut all: Vec<_> = workers.into_iter().flat_map(|w| w.join().expect("worker")).collect();
+        all.sort_by_key(|r| r.0);
+        all.into_iter().map(|r| r.1).collect()
+    });
+    let mut files = Vec::new();
+    for ((name, scene, expected), bytes) in scenes.into_iter().zip(rendered) {
+        let path = dir.join(format!("{name}.jpg"));
+        std::fs::write(&path, bytes).expect("writing a batch photo");
+        files.push((path, Some(scene), expected));
+    }
+    let garbage = dir.join("not-a-photo.jpg");
+    std::fs::write(&garbage, b"this is not a JPEG").expect("writing the garbage file");
+    files.push((garbage, None, Expected::Refused));
+    files
+}
+
 #[test]
-fn pile_cut_by_the_border_is_an_error() {
-    let scene = Scene { shift: -0.3, ..Scene::new(30.0, 30.0, 2) };
-    let e = expect_err(&photo(&scene), "cut by the border");
-    assert!(matches!(e, ReposeError::PileCutByBorder { side: Border::Left }), "{e}");
+fn batch_of_backdrops_rolls_and_cut_piles() {
+    // Tolerance: 1° per measured flank, the issue's acceptance figure for synthetic photos; a
+    // single flank keeps the roll error (< 0.2° here), which cancels only in a two-flank mean.
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("repose-batch");
+    let files = write_batch(&dir);
+    let mut report = String::new();
+    let mut failures = Vec::new();
+    for (path, scene, expected) in &files {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let result = dem_repose::measure_file(path, &MeasureOptions::default());
+        match (result, expected) {
+            (Ok((image, m)), Expected::Measured { left, right, toe_cut, flank_cut, apex_cut }) => {
+                let scene = scene.expect("a measured file has a scene");
+                // Overlays to look at: target/tmp/repose-batch/overlays.
+                let overlays = dir.join("overlays");
+                std::fs::create_dir_all(&overlays).expect("creating the overlay directory");
+                draw_overlay(&image, &m)
+                    .save(overlays.join(format!("{name}.png")))
+                    .expect("writing an overlay");
+                let errors = [
+                    m.left_deg().map(|a| a - scene.left_deg),
+                    m.right_deg().map(|a| a - scene.right_deg),
+                ];
+                let show = |e: Option<f64>, known: f64| match e {
+                    Some(e) => format!("{:.2}° ({e:+.2})", known + e),
+                    None => "cut".to_owned(),
+                };
+                report += &format!(
+                    "{name:32} left {:.0}° → {:14} right {:.0}° → {:14} roll {:+.1}° → {:+.2}°, {:?}, {}\n",
+                    scene.left_deg,
+                    show(errors[0], scene.left_deg),
+                    scene.right_deg,
+                    show(errors[1], scene.right_deg),
+                    scene.roll_deg,
+                    m.base_roll_deg(),
+                    m.polarity,
+                    m.warnings.iter().map(|w| format!("[{w}]")).collect::<String>(),
+                );
+                let has = |want: fn(&MeasureWarning) -> bool| m.warnings.iter().any(want);
+                let kinds = (
+                    m.left.is_some(),
+                    m.right.is_some(),
+                    has(|w| matches!(w, MeasureWarning::ToeCut { .. })),
+                    has(|w| matches!(w, MeasureWarning::FlankCut { .. })),
+                    has(|w| matches!(w, MeasureWarning::ApexCut)),
+                );
+                if kinds != (*left, *right, *toe_cut, *flank_cut, *apex_cut) {
+                    failures
+                        .push(format!("{name}: flanks/warnings {kinds:?}, expected {expected:?}"));
+                }
+                for e in errors.into_iter().flatten() {
+                    if e.abs() > 1.0 {
+                        failures.push(format!("{name}: flank off by {e:+.2}°"));
+                    }
+                }
+                if (m.base_roll_deg() - scene.roll_deg).abs() > 0.2 {
+                    failures.push(format!(
+                        "{name}: roll {:+.2}° for {:+.2}°",
+                        m.base_roll_deg(),
+                        scene.roll_deg
+                    ));
+                }
+            }
+            (Err(e), Expected::Refused) => {
+                report += &format!("{name:32} refused: {e}\n");
+                // The error names the file, and a cut pile says it is cut (not "no pile").
+                let named = match &e {
+                    ReposeError::InFile { name: n, .. }
+                    | ReposeError::Decode { name: n, .. }
+                    | ReposeError::Io { name: n, .. } => *n == path.display().to_string(),
+                    _ => false,
+                };
+                if !named || !e.to_string().contains(&name) {
+                    failures.push(format!("{name}: the error does not name the file: {e}"));
+                }
+                if name == "flanks-cut-both.jpg"
+                    && !matches!(&e, ReposeError::InFile { source, .. }
+                        if matches!(**source, ReposeError::PileCutByBorder { ref sides }
+                            if sides.contains(&Border::Left) && sides.contains(&Border::Right)))
+                {
+                    failures.push(format!("{name}: not refused as cut on both sides: {e}"));
+                }
+            }
+            (Ok((_, m)), Expected::Refused) => {
+                report +=
+                    &format!("{name:32} measured {:.2}° but should be refused\n", m.mean_deg());
+                failures.push(format!("{name}: measured instead of refused"));
+            }
+            (Err(e), Expected::Measured { .. }) => {
+                report += &format!("{name:32} refused: {e}\n");
+                failures.push(format!("{name}: refused: {e}"));
+            }
+        }
+    }
+    println!("{report}");
+    assert!(failures.is_empty(), "{}\n{report}", failures.join("\n"));
 }
 
 #[test]
