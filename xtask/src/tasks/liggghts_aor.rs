@@ -484,12 +484,12 @@ fn write_outputs(args: &Args, results: &[CaseResult], reference_name: &str) -> R
         args.scenario_dir.display(),
         args.particle.prefix(),
         if args.rig == Rig::Analytic { "-analytic" } else { "" },
+        args.seeds,
         if args.particle == Particle::Straw {
             "; N counts spheres, 7 to a straw, in both codes"
         } else {
             ""
         },
-        args.seeds,
         tol.n_on_plate * 100.0,
         tol.pile_height * 100.0,
         tol.flank_mean_deg,
