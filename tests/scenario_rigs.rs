@@ -13,18 +13,9 @@ use dem_integrator::scenario::{
 use dem_integrator::{EngineError, World};
 use dem_verification::data_path;
 
-/// A fresh, empty directory under the system's temporary directory.
+/// A fresh, empty directory for this suite.
 fn temp_dir(name: &str) -> PathBuf {
-    use std::sync::atomic::{AtomicU32, Ordering};
-    static COUNTER: AtomicU32 = AtomicU32::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "peanut-scenario-rigs-{}-{}-{name}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    dem_verification::temp_dir("scenario-rigs", name)
 }
 
 /// A scenario of `count` spheres poured for `max_time` seconds onto `rig` (RON), with the

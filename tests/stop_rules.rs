@@ -10,18 +10,9 @@ use dem_integrator::scenario::{LoadedScenario, RunOptions, build, run_scenario};
 use dem_integrator::{EngineError, World};
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// A fresh, empty directory under the system's temporary directory.
+/// A fresh, empty directory for this suite.
 fn temp_dir(name: &str) -> PathBuf {
-    use std::sync::atomic::{AtomicU32, Ordering};
-    static COUNTER: AtomicU32 = AtomicU32::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "peanut-stop-rules-{}-{}-{name}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    dem_verification::temp_dir("stop-rules", name)
 }
 
 /// Spheres of radius 2.5 mm poured into a closed 0.1 m box; `factory` and `time` are the
