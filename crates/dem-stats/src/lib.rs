@@ -14,7 +14,9 @@
 //! - [`summary`]: Design-Expert's fit summary (sequential SS, lack-of-fit tests, model
 //!   statistics) and the model order it suggests;
 //! - [`optimize`]: Derringer–Suich desirability with multistart bounded Nelder–Mead;
-//! - [`effects`]: data for one-factor effect curves and two-factor response surfaces.
+//! - [`effects`]: data for one-factor effect curves and two-factor response surfaces;
+//! - [`diagnostics`]: studentized residuals, Cook's distance, DFFITS, normal probability
+//!   positions and the Box–Cox plot.
 //!
 //! ```
 //! use dem_stats::{CcdSpec, Dataset, ModelOrder};
@@ -29,6 +31,7 @@
 
 pub mod coding;
 pub mod design;
+pub mod diagnostics;
 pub mod effects;
 pub mod error;
 pub mod lsq;
@@ -40,6 +43,7 @@ pub mod terms;
 
 pub use coding::{FactorRange, factor_letter, parse_assignments};
 pub use design::{AxialDistance, CcdSpec, CentralComposite, PointType, default_centre_points};
+pub use diagnostics::{BoxCox, BoxCoxOptions, NormalPoint, RunDiagnostics, normal_probability};
 pub use effects::{CurvePoint, Surface};
 pub use error::{CellProblem, Result, StatsError};
 pub use lsq::LeastSquares;

@@ -354,7 +354,7 @@ pub(crate) fn f_ratio(ms: f64, df: usize, ms_error: f64, df_error: usize) -> Opt
 }
 
 /// Student's t quantile t_{1−α/2, df}; `None` when df = 0 or the level is outside (0, 1).
-fn t_quantile(confidence: f64, df: usize) -> Option<f64> {
+pub(crate) fn t_quantile(confidence: f64, df: usize) -> Option<f64> {
     if df == 0 || !(confidence > 0.0 && confidence < 1.0) {
         return None;
     }
