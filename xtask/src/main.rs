@@ -9,6 +9,7 @@ mod executor;
 mod markdown;
 mod plots;
 mod ron_file;
+mod rsm_figures;
 mod store;
 mod tasks;
 

@@ -65,6 +65,15 @@ pub enum Parameter {
 }
 
 impl Parameter {
+    /// The unit of the parameter's actual values, for plot axes: "–" for the dimensionless
+    /// coefficients.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Self::Restitution(..) | Self::Friction(..) | Self::RollingFriction(..) => "–",
+            Self::CohesionEnergyDensity(..) => "J/m³",
+        }
+    }
+
     /// The two material names.
     pub fn materials(&self) -> (&str, &str) {
         match self {

@@ -9,7 +9,7 @@ use serde::Serialize;
 use super::analysis::Analysis;
 use super::config::CalibrationConfig;
 use crate::markdown::Table;
-use crate::plots::{self, Grid, Labels, Series};
+use crate::plots::{self, Labels, Series};
 use dem_stats::{AnovaRow, FitStatistics};
 
 /// One design point with its responses (a row of the study's Table 4).
@@ -169,21 +169,6 @@ fn write_plots(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>> {
     let model = &input.analysis.model;
     let config = input.config;
     let mut files = Vec::new();
-    let points: Vec<(f64, f64)> = input
-        .design
-        .iter()
-        .map(|r| Ok((r.mean_deg, model.predict(&r.coded)?)))
-        .collect::<Result<_, dem_stats::StatsError>>()?;
-    files.extend(plots::predicted_vs_actual(
-        &dir.join("predicted-vs-actual"),
-        &Labels {
-            title: "Predicted against actual angle of repose",
-            x: "actual (°)",
-            y: "predicted (°)",
-        },
-        &points,
-    )?);
-
     // One-factor effects over the axial range, the others at the centre (the study's Figure 8).
     let k = config.factors.len();
     let alpha =
@@ -208,27 +193,24 @@ fn write_plots(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>> {
         &series,
     )?);
 
-    // Interaction maps for every pair of factors, the rest at the centre (Figures 9–10).
-    for i in 0..k {
-        for j in i + 1..k {
-            let surface =
-                model.response_surface(i, j, &held, (-alpha, alpha), (-alpha, alpha), (41, 41))?;
-            let grid = Grid {
-                xs: surface.xs.clone(),
-                ys: surface.ys.clone(),
-                z: surface.values.chunks(surface.xs.len().max(1)).map(<[f64]>::to_vec).collect(),
-            };
-            let (fi, fj) = (&config.factors[i], &config.factors[j]);
-            let title = format!("Angle of repose (°) over {} and {}", fi.name, fj.name);
-            let x = format!("{} (coded)", fi.name);
-            let y = format!("{} (coded)", fj.name);
-            files.extend(plots::contour(
-                &dir.join(format!("surface-{}{}", fi.name, fj.name)),
-                &Labels { title: &title, x: &x, y: &y },
-                &grid,
-            )?);
-        }
-    }
+    // Contour maps and 3-D surfaces for every pair of factors, the rest at the optimum
+    // (Figures 9–10), and the residual diagnostics, drawn as `cargo xtask rsm --plots` does.
+    let figures = crate::rsm_figures::Figures {
+        model,
+        factors: config
+            .factors
+            .iter()
+            .map(|f| crate::rsm_figures::FactorAxis {
+                name: f.name.clone(),
+                description: Some(f.description.clone()),
+                unit: Some(f.parameter.unit().to_owned()),
+            })
+            .collect(),
+        response: "angle of repose".into(),
+        response_unit: Some("°".into()),
+        optimum: Some(input.analysis.optimum_coded.clone()),
+    };
+    files.extend(crate::rsm_figures::write(dir, &figures)?);
     Ok(files)
 }
 

@@ -409,7 +409,16 @@ mod tests {
         assert_eq!(optimum["target_reachable"], serde_json::Value::Bool(false));
         let r2 = summary["fit"]["r2"].as_f64().unwrap_or(f64::NAN);
         assert!((r2 - 0.9653).abs() <= 0.00005, "R² {r2}");
-        for file in ["report.md", "predicted-vs-actual.png", "effects.svg", "surface-bc.png"] {
+        for file in [
+            "report.md",
+            "predicted-vs-actual.png",
+            "effects.svg",
+            "contour-bc.png",
+            "surface-bc.png",
+            "residuals-normal.png",
+            "cooks-distance.svg",
+            "box-cox.png",
+        ] {
             assert!(out.join(file).is_file(), "{file} missing");
         }
         std::fs::remove_dir_all(&out)?;

@@ -3,7 +3,8 @@
 //!
 //! `cargo xtask rsm --input FILE.csv [--factors COL,COL,…] [--response COL]
 //! [--model quadratic|2fi|linear|mean] [--ranges A=lo:hi,…] [--json]
-//! [--target T --lower L --upper U [--bounds A=lo:hi,…] [--seed S]]`
+//! [--target T --lower L --upper U [--bounds A=lo:hi,…] [--seed S]]
+//! [--plots DIR [--units NAME=UNIT,…]]`
 //!
 //! Factors default to every column but the response (default: the last column) and are lettered
 //! A, B, C… in the order given. Values are coded units unless `--ranges` gives each factor's −1
@@ -11,6 +12,13 @@
 //! the data. Without `--model` the fit summary's suggestion is used. `--json` prints one object:
 //! `{"model", "coefficients", "std_errors", "anova", "fit", "optimum" (with --target)}`; the
 //! key names are kept stable because other tools read them.
+//!
+//! `--plots DIR` writes Design-Expert's pictures there as PNG and SVG (see
+//! [`crate::rsm_figures`]): contour maps and 3-D surfaces for every factor pair with the other
+//! factors held at the optimum (with `--target`) or the centre, and the residual diagnostics
+//! (normal plot, residuals against predicted and run, Cook's distance, Box–Cox, predicted against
+//! actual). `--units` names the unit of factors (by letter or column) and of the response (by
+//! its column) for the axis titles.
 
 use anyhow::{Context as _, bail};
 use dem_stats::{
@@ -58,6 +66,13 @@ pub struct Args {
     /// Seed of the optimisation's random starting points.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Write the contour, 3-D surface and residual-diagnostic plots (PNG and SVG) here.
+    #[arg(long)]
+    plots: Option<PathBuf>,
+    /// Units for the plots' axes: NAME=UNIT,… with factors by letter or column name and the
+    /// response by its column name.
+    #[arg(long, requires = "plots")]
+    units: Option<String>,
 }
 
 /// Reads, fits, reports and optionally optimises.
@@ -115,7 +130,44 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         print!("{out}");
     }
+    if let Some(dir) = &args.plots {
+        let figures = figures(&model, args.units.as_deref(), optimum.as_ref())?;
+        let files = crate::rsm_figures::write(dir, &figures)?;
+        eprintln!("wrote {} plot files to {}", files.len(), dir.display());
+    }
     Ok(())
+}
+
+/// What the plots are drawn from: the model, the units from `--units`, the optimum.
+fn figures<'a>(
+    model: &'a FittedModel,
+    units: Option<&str>,
+    optimum: Option<&(f64, Optimization)>,
+) -> anyhow::Result<crate::rsm_figures::Figures<'a>> {
+    let mut factors: Vec<crate::rsm_figures::FactorAxis> = model
+        .factor_names()
+        .iter()
+        .map(|name| crate::rsm_figures::FactorAxis { name: name.clone(), ..Default::default() })
+        .collect();
+    let mut response_unit = None;
+    for item in units.unwrap_or_default().split(',').filter(|s| !s.trim().is_empty()) {
+        let Some((name, unit)) = item.split_once('=') else {
+            bail!("--units: {item:?} is not NAME=UNIT");
+        };
+        let unit = Some(unit.trim().to_owned());
+        if name.trim() == model.response_name() {
+            response_unit = unit;
+        } else {
+            factors[model.factor_index(name).context("--units")?].unit = unit;
+        }
+    }
+    Ok(crate::rsm_figures::Figures {
+        model,
+        factors,
+        response: model.response_name().to_owned(),
+        response_unit,
+        optimum: optimum.map(|(_, result)| result.best().coded.clone()),
+    })
 }
 
 /// One range per factor from `A=lo:hi,…` (every factor needs one).
@@ -527,6 +579,18 @@ mod tests {
         assert!(optimum["desirability"].is_f64());
         assert_eq!(optimum["target_reachable"], Value::Bool(false));
         assert!(json_report(&model, None).expect("report").get("optimum").is_none());
+    }
+
+    #[test]
+    fn units_name_factors_and_the_response() {
+        let model = study_model();
+        let f = figures(&model, Some("A=Pa, c=m,y=°"), None).expect("units");
+        assert_eq!(f.factors[0].unit.as_deref(), Some("Pa"));
+        assert_eq!(f.factors[1].unit, None);
+        assert_eq!(f.factors[2].unit.as_deref(), Some("m"));
+        assert_eq!(f.response_unit.as_deref(), Some("°"));
+        assert!(figures(&model, Some("Q=1"), None).is_err());
+        assert!(figures(&model, Some("A"), None).is_err());
     }
 
     #[test]
