@@ -406,8 +406,9 @@ where
     root.fill(&WHITE).map_err(err)?;
     let (x0, x1) = (grid.xs[0], grid.xs[grid.xs.len() - 1]);
     let (y0, y1) = (grid.ys[0], grid.ys[grid.ys.len() - 1]);
+    let size = title_size(map.labels.title, main.dim_in_pixel().0, 18);
     let mut chart = ChartBuilder::on(&main)
-        .caption(map.labels.title, ("sans-serif", 18))
+        .caption(map.labels.title, ("sans-serif", size))
         .margin(18)
         .x_label_area_size(50)
         .y_label_area_size(70)
@@ -487,7 +488,7 @@ where
     for p in map.points {
         let (colour, filled) = if p.in_slice { (RED, true) } else { (RGBColor(60, 60, 60), false) };
         let dot = if filled { colour.filled() } else { colour.stroke_width(2) };
-        let count = (p.count > 1).then(|| p.count.to_string()).unwrap_or_default();
+        let count = if p.count > 1 { p.count.to_string() } else { String::new() };
         chart
             .draw_series(std::iter::once(
                 EmptyElement::at((p.x, p.y))
@@ -624,6 +625,14 @@ where
     Ok(())
 }
 
+/// The caption size (at most `largest` points) at which `title` fits in `width` pixels, taking a
+/// DejaVu Sans character as 0.56 of the font size on average.
+fn title_size(title: &str, width: u32, largest: u32) -> u32 {
+    let chars = title.chars().count().max(1) as f64;
+    let fitting = (f64::from(width) - 30.0) / (0.56 * chars);
+    (fitting.floor() as u32).clamp(10, largest)
+}
+
 /// "14.0" → "14", "12.50" → "12.5": a number's text without trailing zeros after the point.
 fn trim_zeros(text: String) -> String {
     if text.contains('.') {
@@ -710,8 +719,9 @@ where
     root.fill(&WHITE).map_err(err)?;
     let (x0, x1) = (grid.xs[0], grid.xs[grid.xs.len() - 1]);
     let (y0, y1) = (grid.ys[0], grid.ys[grid.ys.len() - 1]);
+    let size = title_size(view.labels.title, main.dim_in_pixel().0, 18);
     let mut chart = ChartBuilder::on(&main)
-        .caption(view.labels.title, ("sans-serif", 18))
+        .caption(view.labels.title, ("sans-serif", size))
         .margin(24)
         .build_cartesian_3d(x0..x1, vlo..vhi, y0..y1)
         .map_err(err)?;
@@ -1116,6 +1126,14 @@ mod tests {
         let grid = Grid { xs: vec![0.0, 1.0], ys: vec![0.0], z: vec![vec![0.0, 1.0]] };
         let map = ContourMap { labels, grid: &grid, colour_label: "z", points: &[], optimum: None };
         assert!(contour_map(Path::new("/nonexistent/map"), &map).is_err());
+    }
+
+    #[test]
+    fn long_titles_get_a_smaller_font() {
+        assert_eq!(title_size("short", 770, 18), 18);
+        let long = "x".repeat(95);
+        let size = title_size(&long, 770, 18);
+        assert!((10..18).contains(&size) && 0.56 * 95.0 * f64::from(size) <= 740.0, "{size}");
     }
 
     #[test]
