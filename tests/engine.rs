@@ -861,6 +861,31 @@ fn a_funnel_pour_forms_a_pile_and_resumes_bit_for_bit_on_another_thread_count() 
     let _ = std::fs::remove_dir_all(&base);
 }
 
+/// Issue #31: a checkpoint is written at every multiple of its interval, on its own clock. With
+/// checks every 0.05 s and checkpoints every 0.03 s, the first checkpoint is due at 0.03 s and must
+/// be on disk at the first check; when it was saved inside the check, the first came at 0.15 s
+/// (the least common multiple), and a run killed before that could not resume.
+#[test]
+fn checkpoints_keep_their_own_clock() {
+    let out = dem_verification::temp_dir("engine", "checkpoint-clock");
+    let mut loaded =
+        LoadedScenario::from_file(&data_path("scenarios/funnel-spheres-small.ron")).unwrap();
+    loaded.scenario.time.check_interval = 0.05;
+    loaded.scenario.time.max_time = 0.06;
+    loaded.scenario.outputs.checkpoint_interval = Some(0.03);
+    let options = RunOptions { threads: 1, out_dir: out.clone(), resume: false, stop_at: None };
+    let checkpoint = out.join("checkpoint.cbor");
+    let mut seen_at_first_check = None;
+    run_scenario(&loaded, &options, &mut |p| {
+        seen_at_first_check.get_or_insert((p.time, checkpoint.is_file()));
+    })
+    .unwrap();
+    let (time, seen) = seen_at_first_check.expect("at least one check");
+    assert!((time - 0.05).abs() < 1e-3, "the first check at {time} s");
+    assert!(seen, "no checkpoint on disk at the first check (t = {time} s)");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// FNV-1a, to fingerprint a final state without a hashing dependency.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes

@@ -69,7 +69,8 @@
 //! [`run_scenario`] writes into its output directory `result.json` (observables and run data),
 //! `final.csv` (spheres, for silhouettes), `final.vtu` (the settled state for ParaView),
 //! `snapshot-NNNNN.vtu` at `vtu_interval`, and
-//! `checkpoint.cbor` at `checkpoint_interval` (and at the end). With `resume`, a run continues
+//! `checkpoint.cbor` at every multiple of `checkpoint_interval` (in steps of the time step, on its
+//! own clock, whatever `check_interval` is) and at the end. With `resume`, a run continues
 //! from `checkpoint.cbor` and ends in the same state, bit for bit, as an uninterrupted run.
 
 use std::path::{Path, PathBuf};
@@ -556,7 +557,8 @@ pub struct OutputSpec {
     /// Simulated time between VTU snapshots (s); absent: none.
     #[serde(default)]
     pub vtu_interval: Option<f64>,
-    /// Simulated time between checkpoints (s); absent: only at the end.
+    /// Simulated time between checkpoints (s), rounded to a whole number of time steps and kept
+    /// apart from the check interval; absent: only at the end.
     #[serde(default)]
     pub checkpoint_interval: Option<f64>,
     /// Radial bins of the surface profile.
@@ -1958,7 +1960,7 @@ fn run_with_law<L: ContactLaw + 'static>(
         let step = world.steps();
         let to_multiple = |every: u64| every - step % every;
         let mut steps = (max_steps - step).min(to_multiple(check_every));
-        if let Some(every) = vtu_every {
+        for every in [vtu_every, checkpoint_every].into_iter().flatten() {
             steps = steps.min(to_multiple(every));
         }
         if let Some(stop) = stop_steps {
@@ -2034,12 +2036,14 @@ fn run_with_law<L: ContactLaw + 'static>(
                 rms_speed: speed,
                 time_step: dt,
             });
-            if let Some(every) = checkpoint_every
-                && step % every == 0
-            {
-                state.factory = factory.state().clone();
-                save(&world, &state)?;
-            }
+        }
+        // On its own clock, after the check of the same step so that it holds that check's
+        // outcome: a checkpoint at every multiple of its interval, whatever the check interval.
+        if let Some(every) = checkpoint_every
+            && step % every == 0
+        {
+            state.factory = factory.state().clone();
+            save(&world, &state)?;
         }
     }
     state.factory = factory.state().clone();
