@@ -8,6 +8,7 @@ mod diagnose;
 mod executor;
 mod markdown;
 mod plots;
+mod progress;
 mod ron_file;
 mod rsm_figures;
 mod store;

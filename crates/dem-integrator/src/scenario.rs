@@ -1676,6 +1676,22 @@ pub struct TimeStepPlan {
     pub critical_pair: String,
     /// Per template: name, spheres, mass and contact mass at its smallest scale (kg).
     pub templates: Vec<TemplatePlan>,
+    /// What the run costs at most, in steps and spheres.
+    pub cost: RunCost,
+}
+
+/// The size of a run, for an estimate of its wall time: at most `max_steps` steps with at most
+/// `spheres` spheres. The product over-counts a pour, whose spheres arrive over its fill and
+/// which may settle before `max_time`; it is the bound a user budgets with.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunCost {
+    /// Steps to `max_time`.
+    pub max_steps: u64,
+    /// Spheres once every body is inserted: the factory's count times the mean spheres per body,
+    /// weighted by the types' ratios.
+    pub spheres: f64,
+    /// `max_steps × spheres`.
+    pub sphere_steps: f64,
 }
 
 /// One template's part of a [`TimeStepPlan`].
@@ -1714,8 +1730,22 @@ pub fn time_step_plan(loaded: &LoadedScenario) -> Result<TimeStepPlan, EngineErr
                     }
                 })
                 .collect();
+            let factory = &self.0.scenario.factory;
+            let spheres_of = |name: &str| {
+                world.templates().iter().find(|t| t.name == name).map_or(0, |t| t.spheres.len())
+            };
+            let ratios: f64 = factory.types.iter().map(|t| t.ratio).sum();
+            let per_body = if ratios > 0.0 {
+                factory.types.iter().map(|t| t.ratio * spheres_of(&t.template) as f64).sum::<f64>()
+                    / ratios
+            } else {
+                0.0
+            };
+            let max_steps = (self.0.scenario.time.max_time / world.time_step()).ceil() as u64;
+            let spheres = factory.count as f64 * per_body;
             Ok(TimeStepPlan {
                 law: describe(&self.0.scenario.law),
+                cost: RunCost { max_steps, spheres, sphere_steps: max_steps as f64 * spheres },
                 time_step: world.time_step(),
                 critical_time_step: world.critical_time_step(),
                 critical_pair: world.critical_pair().to_owned(),

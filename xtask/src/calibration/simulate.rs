@@ -19,6 +19,7 @@ use dem_repose::{
 use serde::{Deserialize, Serialize};
 
 use super::config::{CalibrationConfig, MeasurementConfig, Parameter};
+use crate::progress::{self, Meter};
 use crate::store::Store;
 
 /// One pile to simulate: a scenario derived from the base, with its store key.
@@ -397,20 +398,17 @@ pub fn run_all(store: &Store, jobs: &[PileJob], workers: usize) -> Result<Vec<Ru
 /// Like [`run_all`], but returns each job's own outcome, so that a study can report the
 /// simulations that failed beside those that finished instead of losing them all.
 pub fn run_each(store: &Store, jobs: &[PileJob], workers: usize) -> Vec<Result<RunResult>> {
-    use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-
-    let multi = MultiProgress::new();
-    let plan_style =
-        ProgressStyle::with_template("{prefix:>12} [{bar:40}] {pos}/{len} piles, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
-    let sim_style = ProgressStyle::with_template("{prefix:>12} [{bar:40}] {msg} ETA {eta}")
-        .unwrap_or_else(|_| ProgressStyle::default_bar());
-    let plan = multi.add(ProgressBar::new(jobs.len() as u64));
-    plan.set_style(plan_style.progress_chars("=> "));
-    plan.set_prefix("plan");
+    let multi = indicatif::MultiProgress::new();
+    let plan = Meter::in_group(
+        &multi,
+        "piles",
+        "piles done",
+        jobs.len() as u64,
+        "{prefix:>12} [{bar:40}] {pos}/{len} piles, ETA {eta}",
+    );
     let done_before =
         jobs.iter().filter(|j| store.dir(&j.key).join("result.json").is_file()).count();
-    plan.set_position(done_before as u64);
+    plan.start_at(done_before as u64);
     let started = Instant::now();
     // Plain scoped threads pulling from a shared queue, not a rayon pool: each simulation installs
     // its own one-thread rayon pool, and a worker of an outer rayon pool that waits on an inner
@@ -425,7 +423,7 @@ pub fn run_each(store: &Store, jobs: &[PileJob], workers: usize) -> Vec<Result<R
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(job) = jobs.get(i) else { break };
-                    let result = run_one(store, job, &multi, &sim_style, &plan);
+                    let result = run_one(store, job, &multi, &plan);
                     if let Ok(mut slot) = slots[i].lock() {
                         *slot = Some(result);
                     }
@@ -442,32 +440,47 @@ pub fn run_each(store: &Store, jobs: &[PileJob], workers: usize) -> Vec<Result<R
                 .unwrap_or_else(|| Err(anyhow::anyhow!("a simulation worker stopped early")))
         })
         .collect::<Vec<_>>();
-    plan.finish_with_message(format!("{:.0} s", started.elapsed().as_secs_f64()));
+    plan.set_message(format!("{:.0} s", started.elapsed().as_secs_f64()));
+    plan.finish();
     results
 }
 
-/// One job of [`run_all`]: the stored result, or a simulation with its own progress bar.
+/// One job of [`run_all`]: the stored result, or a simulation with its own progress bar on a
+/// terminal, and a line when it ends elsewhere.
 fn run_one(
     store: &Store,
     job: &PileJob,
     multi: &indicatif::MultiProgress,
-    style: &indicatif::ProgressStyle,
-    plan: &indicatif::ProgressBar,
+    plan: &Meter,
 ) -> Result<RunResult> {
     if let Some(done) = store.get::<RunResult>(&job.key)? {
         return Ok(done);
     }
-    let bar = multi.add(indicatif::ProgressBar::new(1000));
-    bar.set_style(style.clone().progress_chars("=> "));
-    bar.set_prefix(job.label.clone());
+    let bar = progress::on_terminal().then(|| {
+        Meter::in_group(multi, &job.label, "‰", 1000, "{prefix:>12} [{bar:40}] {msg} ETA {eta}")
+    });
     let mut report = |t: f64, max: f64| {
-        if max > 0.0 {
-            bar.set_position((1000.0 * t / max).clamp(0.0, 1000.0) as u64);
+        if let Some(bar) = &bar {
+            bar.set_message(format!("t = {t:.3} s"));
+            if max > 0.0 {
+                bar.set_position((1000.0 * t / max).clamp(0.0, 1000.0) as u64);
+            }
         }
-        bar.set_message(format!("t = {t:.3} s"));
     };
     let result = simulate(store, job, 1, &mut report);
-    bar.finish_and_clear();
+    match &bar {
+        Some(bar) => bar.finish_and_clear(),
+        None => plan.say(&match &result {
+            Ok(r) => format!(
+                "{}: {} at t = {:.3} s in {:.0} s",
+                job.label,
+                if r.settled { "settled" } else { "max_time reached" },
+                r.time,
+                r.wall_s
+            ),
+            Err(e) => format!("{}: failed: {e:#}", job.label),
+        }),
+    }
     plan.inc(1);
     result
 }

@@ -578,15 +578,12 @@ pub fn run_and_measure(
         .num_threads(workers.max(1))
         .build()
         .context("starting the measurement workers")?;
-    let bar = indicatif::ProgressBar::new(jobs.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix:>12} [{bar:40}] {pos}/{len} piles, ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let bar = crate::progress::Meter::new(
+        "measure",
+        "piles measured",
+        jobs.len() as u64,
+        "{prefix:>12} [{bar:40}] {pos}/{len} piles, ETA {eta}",
     );
-    bar.set_prefix("measure");
     let values: Vec<Result<PileValues>> = pool.install(|| {
         jobs.par_iter()
             .zip(&results)

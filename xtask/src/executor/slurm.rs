@@ -405,8 +405,6 @@ impl SlurmExecutor {
     /// Submits what is not yet submitted, follows every task to its end, resubmits failures once,
     /// and moves finished results into the store.
     fn follow(&self, store: &Store, pending: &[&PileJob]) -> Result<()> {
-        use indicatif::{ProgressBar, ProgressStyle};
-
         let mut record = self.load_record()?;
         self.find_unanswered(&mut record)?;
         let interrupt = Interrupt::install()?;
@@ -456,16 +454,13 @@ impl SlurmExecutor {
             );
         }
 
-        let bar = ProgressBar::new(total as u64);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix:>12} [{bar:40}] {pos}/{len} done · {msg} [{elapsed}, ETA {eta}]",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        let bar = crate::progress::Meter::new(
+            "slurm",
+            "simulations done",
+            total as u64,
+            "{prefix:>12} [{bar:40}] {pos}/{len} done · {msg} [{elapsed}, ETA {eta}]",
         );
-        bar.set_prefix("slurm");
-        let say = |line: String| bar.suspend(|| eprintln!("{line}"));
+        let say = |line: String| bar.say(&line);
         let started = Instant::now();
         let mut failures: Vec<String> = Vec::new();
         let mut resubmitted = 0usize;
@@ -602,9 +597,9 @@ impl SlurmExecutor {
             let counts = format!(
                 "pending {p} · running {r} · done {d} · failed {failed_final} (resubmitted {resubmitted})"
             );
-            bar.set_position(d as u64);
             bar.set_message(counts.clone());
-            if bar.is_hidden() && counts != last_counts {
+            bar.set_position(d as u64);
+            if !crate::progress::on_terminal() && counts != last_counts {
                 eprintln!("slurm: {counts} [{:.0} s]", started.elapsed().as_secs_f64());
             }
             last_counts = counts;
