@@ -886,6 +886,79 @@ fn checkpoints_keep_their_own_clock() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The numbers of a VTU `DataArray` named `name` in `text`.
+fn vtu_array(text: &str, name: &str) -> Vec<f64> {
+    let start = text.find(&format!("Name=\"{name}\"")).unwrap_or_else(|| panic!("no {name}"));
+    let body = &text[start..];
+    let body = &body[body.find('>').unwrap() + 1..];
+    let body = &body[..body.find("</DataArray>").unwrap()];
+    body.split_whitespace().map(|x| x.parse().unwrap()).collect()
+}
+
+/// Issue #31: ParaView plays a pour in its rig: `series.pvd` lists every snapshot and the final
+/// state with increasing times and the walls beside each; the walls' VTU holds the funnel and the
+/// plate as triangles; each sphere carries velocity, spin and its body's force. At rest the force
+/// is the balance of contacts and gravity: near zero against the weight.
+#[test]
+fn a_run_writes_a_paraview_series_with_walls_spin_and_force() {
+    let out = dem_verification::temp_dir("engine", "paraview");
+    let mut loaded =
+        LoadedScenario::from_file(&data_path("scenarios/funnel-spheres-small.ron")).unwrap();
+    loaded.scenario.outputs.vtu_interval = Some(0.25);
+    let options = RunOptions { threads: 2, out_dir: out.clone(), resume: false, stop_at: None };
+    let result = run_scenario(&loaded, &options, &mut |_| {}).unwrap();
+    assert!(result.settled);
+    let pvd = std::fs::read_to_string(out.join("series.pvd")).unwrap();
+    let mut times = Vec::new();
+    for line in pvd.lines().filter(|l| l.contains("<DataSet")) {
+        let field = |key: &str| {
+            let from = line.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
+            line[from..from + line[from..].find('"').unwrap()].to_owned()
+        };
+        assert!(out.join(field("file")).is_file(), "{line}");
+        if field("part") == "0" {
+            times.push(field("timestep").parse::<f64>().unwrap());
+        } else {
+            assert_eq!(field("file"), "walls.vtu");
+        }
+    }
+    let snapshots = (result.time / 0.25).floor() as usize;
+    assert_eq!(times.len(), snapshots + 1, "{pvd}");
+    assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
+    // Snapshots fall on whole steps: within a time step of their interval's multiples.
+    assert!((times[0] - 0.25).abs() <= result.time_step, "{times:?}");
+    assert!((times[snapshots] - result.time).abs() < 1e-12, "{times:?}");
+    assert!(pvd.contains("file=\"final.vtu\""));
+
+    // The walls: the cone, the tube and the plate, 64 segments around each.
+    let walls = std::fs::read_to_string(out.join("walls.vtu")).unwrap();
+    let cells = vtu_array(&walls, "wall");
+    assert_eq!(cells.len(), 2 * 64 + 2 * 64 + 64, "cone, tube and plate triangles");
+    let points = vtu_array(&walls, "connectivity").len();
+    assert_eq!(points, 3 * cells.len());
+
+    let last = std::fs::read_to_string(out.join("final.vtu")).unwrap();
+    let n = result.spheres;
+    let (velocity, spin, force) =
+        (vtu_array(&last, "velocity"), vtu_array(&last, "spin"), vtu_array(&last, "body_force"));
+    assert_eq!((velocity.len(), spin.len(), force.len()), (3 * n, 3 * n, 3 * n));
+    assert!(spin.iter().all(|w| w.is_finite()) && spin.iter().any(|w| *w != 0.0));
+    // Settled: the mean net force on a sphere is under 5 % of its weight.
+    let weight = 1000.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.0025f64.powi(3) * 9.81;
+    let mean: f64 =
+        force.chunks(3).map(|f| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()).sum::<f64>()
+            / n as f64;
+    assert!(mean < 0.05 * weight, "mean net force {mean:e} N against a weight of {weight:e} N");
+    // During the pour, spheres in the free-falling stream feel their weight alone, straight down.
+    let pouring = std::fs::read_to_string(out.join("snapshot-00000.vtu")).unwrap();
+    let falling = vtu_array(&pouring, "body_force")
+        .chunks(3)
+        .filter(|f| f[0] == 0.0 && f[1] == 0.0 && (f[2] + weight).abs() < 1e-9 * weight)
+        .count();
+    assert!(falling >= 10, "{falling} spheres in free fall at t = 0.25 s");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// FNV-1a, to fingerprint a final state without a hashing dependency.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes

@@ -624,4 +624,8 @@ impl Wall for TriangleMesh {
     fn aabb(&self) -> Aabb {
         self.bounds
     }
+
+    fn surface(&self, _segments: usize) -> Option<TriangleMesh> {
+        Some(self.clone())
+    }
 }

@@ -195,6 +195,10 @@ impl Wall for Disc {
         ) * self.radius;
         Aabb { min: self.centre - half, max: self.centre + half }
     }
+
+    fn surface(&self, segments: usize) -> Option<TriangleMesh> {
+        self.to_mesh(segments).ok()
+    }
 }
 
 /// Closest point of `(s, ρ)` on the segment from `(0, r0)` to `(h, r1)` in the half-plane, with
@@ -333,6 +337,10 @@ impl Wall for ConeFrustum {
     fn aabb(&self) -> Aabb {
         rim_bounds(&self.base, &self.axis, self.r0, self.r1, self.height)
     }
+
+    fn surface(&self, segments: usize) -> Option<TriangleMesh> {
+        self.to_mesh(segments).ok()
+    }
 }
 
 fn rim_bounds(
@@ -402,6 +410,10 @@ impl Wall for Cylinder {
 
     fn aabb(&self) -> Aabb {
         rim_bounds(&self.base, &self.axis, self.radius, self.radius, self.length)
+    }
+
+    fn surface(&self, segments: usize) -> Option<TriangleMesh> {
+        self.to_mesh(segments).ok()
     }
 }
 
@@ -546,6 +558,10 @@ impl Wall for BoxWall {
     fn aabb(&self) -> Aabb {
         Aabb { min: self.min, max: self.max }
     }
+
+    fn surface(&self, _segments: usize) -> Option<TriangleMesh> {
+        self.to_mesh().ok()
+    }
 }
 
 /// Any wall, for configurations read from files and for the rig: one `match` per query, no
@@ -587,6 +603,10 @@ impl Wall for AnyWall {
             AnyWall::Box(w) => w.aabb(),
             AnyWall::Mesh(w) => w.aabb(),
         }
+    }
+
+    fn surface(&self, segments: usize) -> Option<TriangleMesh> {
+        self.to_mesh(segments).ok()
     }
 }
 

@@ -37,4 +37,11 @@ pub trait Wall: Send + Sync + std::fmt::Debug {
 
     /// A box enclosing the wall, for the broad phase (infinite for an unbounded plane).
     fn aabb(&self) -> Aabb;
+
+    /// The wall's surface as triangles, for viewing (ParaView), with `segments` around round
+    /// shapes; `None` for a wall without a finite surface, such as a plane, which is the default.
+    fn surface(&self, segments: usize) -> Option<crate::mesh::TriangleMesh> {
+        let _ = segments;
+        None
+    }
 }

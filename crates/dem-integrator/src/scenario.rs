@@ -68,7 +68,9 @@
 //! # Files
 //! [`run_scenario`] writes into its output directory `result.json` (observables and run data),
 //! `final.csv` (spheres, for silhouettes), `final.vtu` (the settled state for ParaView),
-//! `snapshot-NNNNN.vtu` at `vtu_interval`, and
+//! `snapshot-NNNNN.vtu` at `vtu_interval`, the rig's walls (`walls.vtu`, or `walls-NNNNN.vtu`
+//! beside each snapshot and `walls-final.vtu` when a wall moves), `series.pvd` (every snapshot
+//! and the final state with their times, to open in ParaView; see [`crate::output`]), and
 //! `checkpoint.cbor` at every multiple of `checkpoint_interval` (in steps of the time step, on its
 //! own clock, whatever `check_interval` is) and at the end. With `resume`, a run continues
 //! from `checkpoint.cbor` and ends in the same state, bit for bit, as an uninterrupted run.
@@ -93,7 +95,9 @@ use crate::observe::{
     Discharge, PileObservables, Plate, discharge, mass_passed, observe_pile, rms_speed,
     sphere_kinetic_speed,
 };
-use crate::output::{write_atomically, write_csv, write_vtu};
+use crate::output::{
+    SeriesStep, pvd_string, walls_vtu_string, write_atomically, write_csv, write_vtu,
+};
 use crate::{Domain, EngineError, ParticleTemplate, World, WorldConfig};
 
 /// A material as written in a scenario: give the Young's or the shear modulus.
@@ -1958,6 +1962,37 @@ fn run_with_law<L: ContactLaw + 'static>(
     let max_steps = (s.time.max_time / dt).ceil() as u64;
     let stop_steps = options.stop_at.map(|t| (t / dt).round() as u64);
     let mut files: Vec<String> = Vec::new();
+    // ParaView's view of the rig: one walls file if no wall moves, one per snapshot if one does.
+    let moving_walls = rig.lift.is_some();
+    let has_walls = walls_vtu_string(&world).is_some();
+    let write_walls = |world: &World<L>, name: &str| -> Result<(), EngineError> {
+        match walls_vtu_string(world) {
+            Some(text) => write_atomically(&options.out_dir.join(name), text.as_bytes()),
+            None => Ok(()),
+        }
+    };
+    if has_walls && !moving_walls {
+        write_walls(&world, "walls.vtu")?;
+        files.push("walls.vtu".into());
+    }
+    let walls_of = |name: String| has_walls.then_some(name);
+    let static_walls = || walls_of("walls.vtu".into());
+    // The series of snapshots so far: snapshot k at step (k + 1) × vtu_every, which holds across
+    // a resumption, since its count is part of the runner's state.
+    let snapshots = |count: u64| -> Vec<SeriesStep> {
+        let every = vtu_every.unwrap_or(0);
+        (0..count)
+            .map(|k| SeriesStep {
+                time: ((k + 1) * every) as f64 * dt,
+                spheres: format!("snapshot-{k:05}.vtu"),
+                walls: if moving_walls {
+                    walls_of(format!("walls-{k:05}.vtu"))
+                } else {
+                    static_walls()
+                },
+            })
+            .collect()
+    };
     let save = |world: &World<L>, state: &RunnerState| -> Result<(), EngineError> {
         let mut bytes = Vec::new();
         world.write_checkpoint(&mut bytes, &checkpoint_path.display().to_string())?;
@@ -2015,8 +2050,13 @@ fn run_with_law<L: ContactLaw + 'static>(
         {
             let name = format!("snapshot-{:05}.vtu", state.next_snapshot);
             write_vtu(&world, &options.out_dir.join(&name))?;
+            if moving_walls {
+                write_walls(&world, &format!("walls-{:05}.vtu", state.next_snapshot))?;
+            }
             state.next_snapshot += 1;
             files.push(name);
+            let pvd = pvd_string(&snapshots(state.next_snapshot));
+            write_atomically(&options.out_dir.join("series.pvd"), pvd.as_bytes())?;
         }
         if step % check_every == 0 {
             if let Some(outlet) = rig.funnel_outlet_z {
@@ -2084,6 +2124,18 @@ fn run_with_law<L: ContactLaw + 'static>(
     // The settled state for ParaView, whatever the snapshot interval.
     write_vtu(&world, &options.out_dir.join("final.vtu"))?;
     files.push("final.vtu".into());
+    let mut series = snapshots(state.next_snapshot);
+    if series.last().is_none_or(|last| world.steps() as f64 * dt > last.time * (1.0 + 1e-12)) {
+        let walls = if moving_walls {
+            write_walls(&world, "walls-final.vtu")?;
+            walls_of("walls-final.vtu".into())
+        } else {
+            static_walls()
+        };
+        series.push(SeriesStep { time: world.time(), spheres: "final.vtu".into(), walls });
+    }
+    write_atomically(&options.out_dir.join("series.pvd"), pvd_string(&series).as_bytes())?;
+    files.push("series.pvd".into());
     let pile = rig.plate.map(|(z, r)| {
         let plate = Plate { z, radius: r, funnel_outlet_z: rig.funnel_outlet_z };
         observe_pile(&world, plate, s.outputs.profile_bins, s.outputs.azimuths)

@@ -1506,6 +1506,8 @@ impl<L: ContactLaw> World<L> {
                 position: p.position,
                 radius: p.radius,
                 velocity: m.velocity,
+                angular_velocity: m.angular_velocity,
+                body_force: self.loads[m.body as usize].force,
                 body_id: b.id,
                 template: b.template as usize,
                 material: m.material as usize,
@@ -1586,6 +1588,11 @@ impl BodyView<'_> {
     pub fn angular_velocity(&self) -> Vector3<f64> {
         self.dynamics.angular_velocity(self.static_)
     }
+    /// Total torque of the last evaluation about the centre of mass, world frame (N m).
+    pub fn torque(&self) -> Vector3<f64> {
+        self.load.torque
+    }
+
     /// Angular momentum about the centre of mass, world frame (kg m²/s).
     pub fn angular_momentum(&self) -> Vector3<f64> {
         self.dynamics.angular_momentum
@@ -1609,6 +1616,11 @@ pub struct SphereView {
     pub radius: f64,
     /// Velocity of the centre (m/s).
     pub velocity: Vector3<f64>,
+    /// Angular velocity of the sphere's body (rad/s).
+    pub angular_velocity: Vector3<f64>,
+    /// Total force on the sphere's body at the last evaluation, gravity included (N): a sphere's
+    /// own force for a single sphere, the whole clump's for a clump's spheres.
+    pub body_force: Vector3<f64>,
     /// Persistent id of the body.
     pub body_id: BodyId,
     /// Template index of the body (particle type).
