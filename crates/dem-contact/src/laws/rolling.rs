@@ -166,15 +166,21 @@ fn cdt_torque_lanes<A: LaneArch>(
 #[inline(always)]
 fn body_levers_lanes<A: LaneArch>(kinematics: &KinematicsLanes<A>) -> (Lanes<A>, Lanes<A>) {
     let (arm_i, arm_j) = kinematics.bodies.lever_arms(kinematics.overlap);
-    let zero = arm_i.splat_like(0.0);
-    let distance = |offset: &Vector3s<A>, arm: Vector3s<A>, length: Lanes<A>| {
-        let offset_squared = offset.norm_squared();
-        offset_squared.gt(zero).select((*offset + arm).norm_squared().sqrt(), length)
-    };
-    let lever_i = distance(&kinematics.centre_offset_i, kinematics.normal.scale(arm_i), arm_i);
+    let lever_i = lever_lanes(&kinematics.centre_offset_i, kinematics.normal.scale(arm_i), arm_i);
     // Against a wall `a_j` is infinite; the torque on j is dropped there, whatever this holds.
-    let lever_j = distance(&kinematics.centre_offset_j, (-kinematics.normal).scale(arm_j), arm_j);
+    let lever_j =
+        lever_lanes(&kinematics.centre_offset_j, (-kinematics.normal).scale(arm_j), arm_j);
     (lever_i, lever_j)
+}
+
+/// One side of [`body_levers_lanes`]: `|o + a n|` where `|o|² > 0`, `length` elsewhere. A function
+/// that is always inlined, not a closure: a closure that the compiler keeps out of line does not
+/// run with the caller's AVX target features, so every lane operation in it became a call
+/// (16 % of a clump pour's time in `cargo xtask run`, perf, session 23).
+#[inline(always)]
+fn lever_lanes<A: LaneArch>(offset: &Vector3s<A>, arm: Vector3s<A>, length: Lanes<A>) -> Lanes<A> {
+    let zero = length.splat_like(0.0);
+    offset.norm_squared().gt(zero).select((*offset + arm).norm_squared().sqrt(), length)
 }
 
 impl RollingModel for ConstantDirectionalTorque {
