@@ -88,12 +88,27 @@ pub fn mass_properties(
             message: "must be positive and finite (kg)".into(),
         });
     }
-    let moments = crate::mass::union_moments(spheres, crate::mass::DEFAULT_TOLERANCE)?;
+    let mut moments = crate::mass::union_moments(spheres, crate::mass::DEFAULT_TOLERANCE)?;
+    if let [only] = spheres {
+        // One sphere, exactly: its centre, 4/3 π r³ and an isotropic tensor, so that its principal
+        // frame is the identity and its body-frame offset zero. The integration leaves a centroid
+        // 1e-20 m off the centre and an arbitrary frame, which made the engine treat a plain
+        // sphere as a rotating clump (engine revision 9).
+        let r = only.radius;
+        let volume = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        moments.volume = volume;
+        moments.centroid = only.centre;
+        moments.second_moments = Matrix3::identity() * (volume * r * r / 5.0);
+    }
     let mass = mass.unwrap_or(density * moments.volume);
     let density = mass / moments.volume;
     let q = moments.second_moments * density;
     let inertia = Matrix3::identity() * q.trace() - q;
-    let (principal_moments, principal_axes) = principal_frame(&inertia);
+    let (principal_moments, principal_axes) = if spheres.len() == 1 {
+        (Vector3::repeat(inertia[(0, 0)]), UnitQuaternion::identity())
+    } else {
+        principal_frame(&inertia)
+    };
     Ok(MassProperties {
         volume: moments.volume,
         mass,

@@ -67,7 +67,13 @@
 /// lever is now `R − δ R*/R` instead of `R`; `rolling_lever: sphere` keeps the old one); the new
 /// `epsd2` is LIGGGHTS' (`k_r = k_t R*²`), and the LIGGGHTS pour decks use it instead of `epsd`
 /// without its dashpot. `epsd` and `none` results are unchanged.
-pub const ENGINE_REVISION: u32 = 8;
+/// Revision 9: a clump of one sphere has its mass properties exactly (dem-geometry's
+/// `mass_properties`): centroid at the sphere's centre, `4/3 π r³`, an isotropic tensor and the
+/// identity frame. The integrated ones left the centroid 1e-20 m off and an arbitrary frame, so
+/// every `Sphere` template was a rotating one-sphere clump and paid the free rotation (44 % of a
+/// single-core funnel pour of spheres, perf, session 23). Clumps of two or more spheres are
+/// unchanged.
+pub const ENGINE_REVISION: u32 = 9;
 
 pub mod aor;
 mod checkpoint;
