@@ -189,7 +189,7 @@ struct Spin;
 impl LawVisitor for Spin {
     type Output = Result<(f64, f64), EngineError>;
     fn visit<L: ContactLaw + 'static>(self, law: L) -> Self::Output {
-        let text = scenario("count: 0,", "max_time: 0.1").replace(
+        let text = scenario("count: 1,", "max_time: 0.1").replace(
             "Sphere(radius: 0.0025)",
             "Spheres([(-0.004, 0.0, 0.0, 0.001), (0.0, 0.0, 0.0, 0.002), (0.004, 0.0, 0.0, 0.001)])",
         );

@@ -193,7 +193,7 @@ where
     pub fn read_checkpoint<R: Read>(&mut self, reader: R, path: &str) -> Result<(), EngineError> {
         let bad = |message: String| EngineError::Io { path: path.to_owned(), message };
         let s: StateIn = ciborium::from_reader(reader)
-            .map_err(|e| bad(format!("not a readable checkpoint: {e}")))?;
+            .map_err(|e| bad(crate::scenario::unreadable_checkpoint(&e, None)))?;
         if s.format != FORMAT {
             return Err(bad(format!("format `{}`, expected `{FORMAT}`", s.format)));
         }

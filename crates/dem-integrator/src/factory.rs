@@ -15,6 +15,13 @@
 //! a rate, the event stops at the first body that does not fit; without one, every due body gets
 //! its attempts, as LIGGGHTS `insert/pack` does).
 //!
+//! Without a rate or a batch, a region that holds fewer bodies than `count` would have every later
+//! event retry every missing body, for minutes of wall time and nothing inserted: once
+//! [`MAX_FAILED_BODIES`] bodies in a row (across events) have found no room, the factory stops
+//! with an error naming its region and count. With a rate or a batch, a body that finds no room
+//! costs one body's attempts per event and waits, as in LIGGGHTS (a pour whose funnel backs up
+//! resumes when it drains), so no limit applies there.
+//!
 //! Randomness is re-seeded per event from `(seed, event number)`, so the factory's whole state is
 //! a few counters: a resumed run inserts exactly what an uninterrupted one does.
 
@@ -29,6 +36,10 @@ use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
 use crate::{EngineError, World};
+
+/// Bodies in a row (across events) that may find no room, each after its `max_attempts`, before
+/// a factory without a rate or a batch gives up with an error (see the module docs).
+pub const MAX_FAILED_BODIES: u64 = 1000;
 
 /// Where bodies are generated.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -107,25 +118,90 @@ impl InsertionRegion {
         }
     }
 
-    pub(crate) fn validate(&self) -> Result<(), EngineError> {
+    /// Checks the region's dimensions: finite, a box's `min` below its `max` on every axis, a
+    /// cylinder's or disc's radius positive, a cylinder's `z_min` not above its `z_max`.
+    ///
+    /// # Errors
+    /// [`EngineError::Invalid`] with a sentence saying which dimension is wrong.
+    pub fn validate(&self) -> Result<(), EngineError> {
+        self.problem().map_or(Ok(()), |message| Err(EngineError::invalid("region", message)))
+    }
+
+    /// What is wrong with the region, as a sentence (`None` if nothing).
+    pub fn problem(&self) -> Option<String> {
         let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
-        let ok = match self {
+        let triple = |v: &Vector3<f64>| format!("({}, {}, {})", v.x, v.y, v.z);
+        match self {
             Self::Box { min, max } => {
-                finite(min) && finite(max) && (0..3).all(|k| min[k] <= max[k])
+                if !(finite(min) && finite(max)) {
+                    Some(format!(
+                        "a Box needs finite corners; min is {} and max {}",
+                        triple(min),
+                        triple(max)
+                    ))
+                } else if let Some(k) = (0..3).find(|&k| min[k] > max[k]) {
+                    let axis = ["x", "y", "z"][k];
+                    Some(format!(
+                        "a Box's min must not exceed its max on any axis; on {axis} min is {} \
+                         and max {}",
+                        min[k], max[k]
+                    ))
+                } else {
+                    None
+                }
             }
             Self::Cylinder { centre, radius, z_min, z_max } => {
-                finite(centre)
-                    && *radius > 0.0
-                    && z_min <= z_max
-                    && z_min.is_finite()
-                    && z_max.is_finite()
+                if !(finite(centre) && z_min.is_finite() && z_max.is_finite()) {
+                    Some("a Cylinder needs a finite axis position, z_min and z_max".into())
+                } else if !(radius.is_finite() && *radius > 0.0) {
+                    Some(format!(
+                        "a Cylinder's radius must be positive and finite; it is {radius} m"
+                    ))
+                } else if z_min > z_max {
+                    Some(format!(
+                        "a Cylinder's z_min must not exceed its z_max; they are {z_min} m and \
+                         {z_max} m"
+                    ))
+                } else {
+                    None
+                }
             }
-            Self::Disc { centre, radius } => finite(centre) && *radius > 0.0 && radius.is_finite(),
-        };
-        if ok {
-            Ok(())
-        } else {
-            Err(EngineError::invalid("factory region", format!("{self:?} is not a valid region")))
+            Self::Disc { centre, radius } => {
+                if !finite(centre) {
+                    Some(format!("a Disc needs a finite centre; it is {}", triple(centre)))
+                } else if !(radius.is_finite() && *radius > 0.0) {
+                    Some(format!("a Disc's radius must be positive and finite; it is {radius} m"))
+                } else {
+                    None
+                }
+            }
+        }
+    }
+
+    /// The region in words, for messages: `Box min (x, y, z) max (x, y, z)` and the like (m).
+    pub fn describe(&self) -> String {
+        let triple = |v: &Vector3<f64>| format!("({}, {}, {})", v.x, v.y, v.z);
+        match self {
+            Self::Box { min, max } => format!("Box min {} max {}", triple(min), triple(max)),
+            Self::Cylinder { centre, radius, z_min, z_max } => format!(
+                "Cylinder at x = {}, y = {}, radius {radius}, z {z_min} to {z_max}",
+                centre.x, centre.y
+            ),
+            Self::Disc { centre, radius } => {
+                format!("Disc centre {} radius {radius}", triple(centre))
+            }
+        }
+    }
+
+    /// Whether a body of bounding radius `margin` fits wholly inside the region (for a disc: its
+    /// centre on the disc), i.e. whether the factory can place it there at all.
+    pub fn fits(&self, margin: f64) -> bool {
+        match *self {
+            Self::Box { min, max } => (0..3).all(|k| max[k] - min[k] >= 2.0 * margin),
+            Self::Cylinder { radius, z_min, z_max, .. } => {
+                radius >= margin && z_max - z_min >= 2.0 * margin
+            }
+            Self::Disc { radius, .. } => radius >= margin,
         }
     }
 }
@@ -240,6 +316,10 @@ pub struct FactoryState {
     pub inserted: Vec<u64>,
     /// Time of the next event (s).
     pub next_time: f64,
+    /// Bodies in a row that found no room (reset by every body inserted); see
+    /// [`MAX_FAILED_BODIES`]. Absent from older checkpoints: 0.
+    #[serde(default)]
+    pub failed_in_a_row: u64,
 }
 
 /// The particle factory.
@@ -300,6 +380,7 @@ impl Factory {
             events: 0,
             inserted: vec![0; config.types.len()],
             next_time: config.start,
+            failed_in_a_row: 0,
         };
         Ok(Self { config, state })
     }
@@ -435,13 +516,31 @@ impl Factory {
                     grid.insert(*p, *r);
                 }
                 self.state.inserted[kind] += 1;
+                self.state.failed_in_a_row = 0;
                 inserted += 1;
                 continue 'bodies;
             }
             // No room now. With a rate or a batch, wait for the next event; without either
-            // (fill once, as LIGGGHTS `insert/pack`), go on with the next body as LIGGGHTS does.
+            // (fill once, as LIGGGHTS `insert/pack`), go on with the next body as LIGGGHTS does,
+            // up to MAX_FAILED_BODIES in a row.
             if self.config.rate.is_some() || self.config.batch.is_some() {
                 break;
+            }
+            self.state.failed_in_a_row += 1;
+            if self.state.failed_in_a_row >= MAX_FAILED_BODIES {
+                return Err(EngineError::invalid(
+                    "factory",
+                    format!(
+                        "the region ({}) holds no more bodies: {} of count {} inserted, and the \
+                         last {MAX_FAILED_BODIES} bodies found no room in {} attempts each; \
+                         enlarge the region, lower `count`, or give a `rate` so that bodies wait \
+                         for room",
+                        self.config.region.describe(),
+                        self.inserted(),
+                        self.config.count,
+                        self.config.max_attempts.max(1)
+                    ),
+                ));
             }
         }
         Ok(inserted)

@@ -641,6 +641,64 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// One step of the way to a value in a RON text (see [`ron_position`]): a struct's field, a
+/// list's element, or a map's entry by its string key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Step<'a> {
+    /// The struct field of this name.
+    Field(&'a str),
+    /// The list element of this 0-based index.
+    Item(usize),
+    /// The map entry whose key is this string (`"key": value`).
+    Key(&'a str),
+}
+
+/// The 1-based line and column in RON `text` of the value reached by `steps` from the top-level
+/// struct: where the last field's name (a list element's or map entry's start) is written, as
+/// deep as the text can be followed; `None` if not even the first step is found. Brackets,
+/// strings and comments are followed, so a field is found where it is, not where its name first
+/// appears. For errors that point at a value of a configuration file.
+pub fn ron_position(text: &str, steps: &[Step<'_>]) -> Option<(usize, usize)> {
+    ron_offset(text, steps).map(|offset| line_column(text, offset))
+}
+
+/// Byte offset of what [`ron_position`] finds.
+fn ron_offset(text: &str, steps: &[Step<'_>]) -> Option<usize> {
+    let mut scope = ron_spans::struct_body(text, (0, text.len()))?;
+    let mut found = None;
+    for (k, step) in steps.iter().enumerate() {
+        let (at, value) = match *step {
+            Step::Field(key) => match ron_spans::keyed_field(text, scope, key) {
+                Some((key_start, value)) => (key_start, value),
+                None => break,
+            },
+            Step::Item(i) => match ron_spans::elements(text, scope).get(i) {
+                Some(&value) => (value.0, value),
+                None => break,
+            },
+            Step::Key(key) => {
+                let quoted = format!("\"{key}\"");
+                let entry = ron_spans::elements(text, scope)
+                    .into_iter()
+                    .find(|&(a, b)| text[a..b].starts_with(&quoted));
+                let Some((a, b)) = entry else { break };
+                let rest = &text[a + quoted.len()..b];
+                let colon = rest.find(':').map_or(b, |c| a + quoted.len() + c + 1);
+                let start = colon + text[colon..b].len() - text[colon..b].trim_start().len();
+                (a, (start, b))
+            }
+        };
+        found = Some(at);
+        if k + 1 < steps.len() {
+            match ron_spans::body(text, value) {
+                Some(inside) => scope = inside,
+                None => break,
+            }
+        }
+    }
+    found
+}
+
 /// A small RON scanner for pointing errors at a value: it follows brackets and skips strings,
 /// characters and comments, so that a field is found where it is, not where its name first
 /// appears in the text. Spans are byte ranges `start..end` of the scenario text.
@@ -777,7 +835,17 @@ mod ron_spans {
     /// The value of field `key` of the struct whose fields are `span` (see [`body`]), without
     /// surrounding blanks.
     pub(super) fn field(text: &str, span: (usize, usize), key: &str) -> Option<(usize, usize)> {
+        keyed_field(text, span, key).map(|(_, value)| value)
+    }
+
+    /// As [`field`], with the offset where the field's name is written.
+    pub(super) fn keyed_field(
+        text: &str,
+        span: (usize, usize),
+        key: &str,
+    ) -> Option<(usize, (usize, usize))> {
         let bytes = text.as_bytes();
+        let mut key_start = None;
         let mut value_start = None;
         let mut value_end = None;
         walk(text, span.0, span.1, |i, b, depth| {
@@ -800,6 +868,7 @@ mod ron_spans {
                 let colon = after + text[after..].len() - text[after..].trim_start().len();
                 if bytes.get(colon) == Some(&b':') {
                     let rest = &text[colon + 1..];
+                    key_start = Some(i);
                     value_start = Some(colon + 1 + rest.len() - rest.trim_start().len());
                 }
             }
@@ -807,7 +876,7 @@ mod ron_spans {
         });
         let start = value_start?;
         let end = value_end.unwrap_or(span.1).max(start);
-        Some((start, start + text[start..end].trim_end().len()))
+        Some((key_start?, (start, start + text[start..end].trim_end().len())))
     }
 
     /// The elements of the list whose inside is `span` (see [`body`]), without surrounding
@@ -839,6 +908,8 @@ impl LoadedScenario {
     /// [`EngineError::Scenario`] with the line and column of a syntax error, an unknown field, a
     /// wrong type, or a name that does not resolve.
     pub fn parse(text: &str, path: &str, base_dir: &Path) -> Result<Self, EngineError> {
+        // A byte-order mark (some Windows editors write one) is not part of the scenario.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let options = ron::Options::default()
             .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
         let scenario: Scenario = options.from_str(text).map_err(|e| EngineError::Scenario {
@@ -854,6 +925,7 @@ impl LoadedScenario {
             base_dir: base_dir.to_owned(),
         };
         loaded.check_names()?;
+        loaded.check_values()?;
         Ok(loaded)
     }
 
@@ -897,6 +969,343 @@ impl LoadedScenario {
     pub fn error_at(&self, needle: &str, message: impl Into<String>) -> EngineError {
         let (line, column) = locate(&self.text, needle);
         EngineError::Scenario { path: self.path.clone(), line, column, message: message.into() }
+    }
+
+    /// Byte offset of the value at `steps` from the file's top-level struct (fields by name, list
+    /// elements by index): where the last field's name is written (a list element's start), as
+    /// deep as the text can be followed; `None` if not even the first step is found.
+    fn value_offset(&self, steps: &[Step<'_>]) -> Option<usize> {
+        ron_offset(&self.text, steps)
+    }
+
+    /// An error at the value at `steps` (see [`LoadedScenario::value_offset`]); where the text
+    /// cannot be followed, at the first mention of the last field's name.
+    fn error_at_value(&self, steps: &[Step<'_>], message: impl Into<String>) -> EngineError {
+        match self.value_offset(steps) {
+            Some(offset) => {
+                let (line, column) = line_column(&self.text, offset);
+                EngineError::Scenario {
+                    path: self.path.clone(),
+                    line,
+                    column,
+                    message: message.into(),
+                }
+            }
+            None => {
+                let last = steps.iter().rev().find_map(|s| match s {
+                    Step::Field(key) | Step::Key(key) => Some(*key),
+                    Step::Item(_) => None,
+                });
+                self.error_at(last.unwrap_or(""), message)
+            }
+        }
+    }
+
+    /// Checks every number of the scenario that the engine cannot work with, each error at the
+    /// value's line and column and naming its field: materials (density, moduli, Poisson's
+    /// ratio, yield strength), the factory (count, rate, batch, start, interval, velocity, the
+    /// region, ratios), time control and outputs. What depends on the built templates (a region
+    /// too small for the bodies) and on the law (pair coefficients) is checked by [`build`].
+    ///
+    /// # Errors
+    /// [`EngineError::Scenario`] for the first value out of range.
+    pub fn check_values(&self) -> Result<(), EngineError> {
+        use Step::{Field, Item};
+        let s = &self.scenario;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        for (k, m) in s.materials.iter().enumerate() {
+            let at = |field: &'static str, message: String| {
+                self.error_at_value(&[Field("materials"), Item(k), Field(field)], message)
+            };
+            let name = &m.name;
+            if !positive(m.density) {
+                return Err(at(
+                    "density",
+                    format!(
+                        "material `{name}` density: {} must be positive and finite (kg/m³)",
+                        m.density
+                    ),
+                ));
+            }
+            for (field, value) in
+                [("youngs_modulus", m.youngs_modulus), ("shear_modulus", m.shear_modulus)]
+            {
+                if let Some(value) = value
+                    && !positive(value)
+                {
+                    return Err(at(
+                        field,
+                        format!(
+                            "material `{name}` {field}: {value} must be positive and finite (Pa)"
+                        ),
+                    ));
+                }
+            }
+            if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
+                return Err(at(
+                    "poisson_ratio",
+                    format!(
+                        "material `{name}` poisson_ratio: {} must lie in (-1, 0.5)",
+                        m.poisson_ratio
+                    ),
+                ));
+            }
+            if let Some(y) = m.yield_strength
+                && !positive(y)
+            {
+                return Err(at(
+                    "yield_strength",
+                    format!(
+                        "material `{name}` yield_strength: {y} must be positive and finite (Pa)"
+                    ),
+                ));
+            }
+        }
+        let f = &s.factory;
+        let factory = |steps: &[Step<'_>], message: String| {
+            let mut path = vec![Field("factory")];
+            path.extend_from_slice(steps);
+            self.error_at_value(&path, message)
+        };
+        if f.count == 0 {
+            return Err(factory(
+                &[Field("count")],
+                "factory count: 0 bodies inserts nothing; give at least 1".into(),
+            ));
+        }
+        if f.batch.is_some() && f.rate.is_some() {
+            return Err(factory(
+                &[Field("batch")],
+                "factory: give either `rate` (bodies per second) or `batch` (bodies per event), not both".into(),
+            ));
+        }
+        if f.batch == Some(0) {
+            return Err(factory(
+                &[Field("batch")],
+                "factory: `batch: Some(0)` inserts nothing".into(),
+            ));
+        }
+        if let Some(rate) = f.rate
+            && !positive(rate)
+        {
+            return Err(factory(
+                &[Field("rate")],
+                format!("factory rate: {rate} bodies per second must be positive and finite"),
+            ));
+        }
+        if !positive(f.interval) {
+            return Err(factory(
+                &[Field("interval")],
+                format!("factory interval: {} s must be positive and finite", f.interval),
+            ));
+        }
+        if !(f.start.is_finite() && f.start >= 0.0) {
+            return Err(factory(
+                &[Field("start")],
+                format!("factory start: {} s must be finite and not negative", f.start),
+            ));
+        }
+        if f.start >= s.time.max_time && s.time.max_time > 0.0 {
+            return Err(factory(
+                &[Field("start")],
+                format!(
+                    "factory start: {} s is not before time max_time {} s, so nothing would be \
+                     inserted",
+                    f.start, s.time.max_time
+                ),
+            ));
+        }
+        let (vx, vy, vz) = f.velocity;
+        if !(vx.is_finite() && vy.is_finite() && vz.is_finite()) {
+            return Err(factory(
+                &[Field("velocity")],
+                format!("factory velocity: ({vx}, {vy}, {vz}) must be finite (m/s)"),
+            ));
+        }
+        if let Some(problem) = f.region.to_region().problem() {
+            return Err(factory(&[Field("region")], format!("factory region: {problem}")));
+        }
+        if f.types.is_empty() {
+            return Err(factory(
+                &[Field("types")],
+                "factory types: give at least one particle type".into(),
+            ));
+        }
+        for (k, ty) in f.types.iter().enumerate() {
+            if !positive(ty.ratio) {
+                return Err(factory(
+                    &[Field("types"), Item(k), Field("ratio")],
+                    format!(
+                        "factory type `{}` ratio: {} must be positive and finite",
+                        ty.template, ty.ratio
+                    ),
+                ));
+            }
+            if let SizeSpec::Uniform { min, max } = ty.size
+                && !(positive(min) && positive(max) && min <= max)
+            {
+                return Err(factory(
+                    &[Field("types"), Item(k), Field("size")],
+                    format!(
+                        "factory type `{}` size: Uniform min {min} and max {max} must be positive \
+                         and finite, min not above max",
+                        ty.template
+                    ),
+                ));
+            }
+        }
+        let t = &s.time;
+        let time = |field: &'static str, message: String| {
+            self.error_at_value(&[Field("time"), Field(field)], message)
+        };
+        if !positive(t.max_time) {
+            return Err(time(
+                "max_time",
+                format!("time max_time: {} s must be positive and finite", t.max_time),
+            ));
+        }
+        if let Some(dt) = t.time_step
+            && !positive(dt)
+        {
+            return Err(time(
+                "time_step",
+                format!("time time_step: {dt} s must be positive and finite"),
+            ));
+        }
+        if !(t.safety_factor > 0.0 && t.safety_factor <= 1.0) {
+            return Err(time(
+                "safety_factor",
+                format!(
+                    "time safety_factor: {} must lie in (0, 1] (a fraction of the critical step)",
+                    t.safety_factor
+                ),
+            ));
+        }
+        if let Some(skin) = t.skin
+            && !positive(skin)
+        {
+            return Err(time("skin", format!("time skin: {skin} m must be positive and finite")));
+        }
+        if !positive(t.settle_speed) {
+            return Err(time(
+                "settle_speed",
+                format!("time settle_speed: {} m/s must be positive and finite", t.settle_speed),
+            ));
+        }
+        if !(t.settle_duration.is_finite() && t.settle_duration >= 0.0) {
+            return Err(time(
+                "settle_duration",
+                format!(
+                    "time settle_duration: {} s must be finite and not negative",
+                    t.settle_duration
+                ),
+            ));
+        }
+        if !positive(t.check_interval) {
+            return Err(time(
+                "check_interval",
+                format!("time check_interval: {} s must be positive and finite", t.check_interval),
+            ));
+        }
+        if !(t.global_damping.is_finite() && t.global_damping >= 0.0) {
+            return Err(time(
+                "global_damping",
+                format!(
+                    "time global_damping: {} 1/s must be finite and not negative",
+                    t.global_damping
+                ),
+            ));
+        }
+        if let Some(empty) = &t.settle_empty {
+            let message = match empty {
+                RegionSpec::Disc { .. } => {
+                    Some("a Disc holds no volume: give a Box or a Cylinder".to_owned())
+                }
+                other => other.to_region().problem(),
+            };
+            if let Some(message) = message {
+                return Err(time("settle_empty", format!("time settle_empty: {message}")));
+            }
+        }
+        let o = &s.outputs;
+        let output = |field: &'static str, message: String| {
+            self.error_at_value(&[Field("outputs"), Field(field)], message)
+        };
+        for (field, value) in
+            [("vtu_interval", o.vtu_interval), ("checkpoint_interval", o.checkpoint_interval)]
+        {
+            if let Some(value) = value
+                && !positive(value)
+            {
+                return Err(output(
+                    field,
+                    format!(
+                        "outputs {field}: {value} s must be positive and finite (leave it out for \
+                         none)"
+                    ),
+                ));
+            }
+        }
+        if o.profile_bins == 0 {
+            return Err(output(
+                "profile_bins",
+                "outputs profile_bins: 0 radial bins hold no profile; give at least 1".into(),
+            ));
+        }
+        if o.azimuths == 0 {
+            return Err(output(
+                "azimuths",
+                "outputs azimuths: 0 sectors hold no profile; give at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Where a law's complaint about the pair of materials `a` and `b` belongs: a material
+    /// property (density, modulus, Poisson's ratio, yield strength) at that field of the first
+    /// of the two materials whose value it is, anything else at the pair's entry in `pairs`.
+    fn param_steps(
+        &self,
+        a: &str,
+        b: &str,
+        source: &dem_contact::ParamError,
+    ) -> Vec<Step<'static>> {
+        let s = &self.scenario;
+        if let dem_contact::ParamError::OutOfRange { parameter, value, .. } = source {
+            let field: Option<&'static str> = match *parameter {
+                "density" => Some("density"),
+                "poisson_ratio" | "poisson" => Some("poisson_ratio"),
+                "yield_strength" => Some("yield_strength"),
+                "youngs_modulus" | "youngs" | "shear_modulus" => Some("youngs_modulus"),
+                _ => None,
+            };
+            if let Some(field) = field {
+                let owner = [a, b].into_iter().find_map(|name| {
+                    let k = s.materials.iter().position(|m| m.name == name)?;
+                    let m = &s.materials[k];
+                    let own = match field {
+                        "density" => m.density,
+                        "poisson_ratio" => m.poisson_ratio,
+                        "yield_strength" => m.yield_strength.unwrap_or(f64::NAN),
+                        _ => m.youngs_modulus.or(m.shear_modulus).unwrap_or(f64::NAN),
+                    };
+                    (own == *value || (own.is_nan() && value.is_nan())).then_some(k)
+                });
+                if let Some(k) = owner {
+                    let field = match field {
+                        "youngs_modulus" if s.materials[k].youngs_modulus.is_none() => {
+                            "shear_modulus"
+                        }
+                        other => other,
+                    };
+                    return vec![Step::Field("materials"), Step::Item(k), Step::Field(field)];
+                }
+            }
+        }
+        match s.pairs.iter().position(|p| (p.a == a && p.b == b) || (p.a == b && p.b == a)) {
+            Some(k) => vec![Step::Field("pairs"), Step::Item(k)],
+            None => vec![Step::Field("pairs")],
+        }
     }
 
     /// Byte offset of the rig's field `key` (of mesh `part` of a mesh rig, when given): its
@@ -1750,6 +2159,7 @@ pub fn build<L: ContactLaw>(
     loaded: &LoadedScenario,
 ) -> Result<(World<L>, Factory, RigInfo), EngineError> {
     let s = &loaded.scenario;
+    loaded.check_values()?;
     let materials = loaded.materials()?;
     let mut coefficients = Vec::new();
     for p in &s.pairs {
@@ -1784,25 +2194,18 @@ pub fn build<L: ContactLaw>(
         .fold(f64::INFINITY, f64::min);
     let f = &s.factory;
     let region = f.region.to_region();
-    if f.batch.is_some() && f.rate.is_some() {
-        return Err(loaded.error_at(
-            "batch",
-            "factory: give either `rate` (bodies per second) or `batch` (bodies per event), not both",
+    if let Some((name, margin)) = smallest_body(&templates, &types)
+        && !region.fits(margin)
+    {
+        return Err(loaded.error_at_value(
+            &[Step::Field("factory"), Step::Field("region")],
+            format!(
+                "factory region: {} cannot hold a body of template `{name}` (bounding radius \
+                 {margin} m at its smallest scale), so nothing would be inserted; enlarge the \
+                 region",
+                region.describe()
+            ),
         ));
-    }
-    if f.batch == Some(0) {
-        return Err(loaded.error_at("batch", "factory: `batch: Some(0)` inserts nothing"));
-    }
-    if let Some(empty) = &s.time.settle_empty {
-        let message = match empty {
-            RegionSpec::Disc { .. } => {
-                Some("a Disc holds no volume: give a Box or a Cylinder".into())
-            }
-            other => other.to_region().validate().err().map(|e| e.to_string()),
-        };
-        if let Some(message) = message {
-            return Err(loaded.error_at("settle_empty", format!("time: settle_empty: {message}")));
-        }
     }
     let region_top = match f.region {
         RegionSpec::Box { max, .. } => max.2,
@@ -1829,10 +2232,15 @@ pub fn build<L: ContactLaw>(
     };
     let mut world = World::new(law, materials, &coefficients, templates, &wall_materials, config)
         .map_err(|e| match e {
-        EngineError::MissingPair { .. } | EngineError::Param { .. } => {
-            loaded.error_at("pairs", e.to_string())
+        EngineError::Param { ref a, ref b, ref source } => {
+            let message = e.to_string();
+            loaded.error_at_value(&loaded.param_steps(a, b, source), message)
         }
-        EngineError::UnstableTimeStep { .. } => loaded.error_at("time_step", e.to_string()),
+        EngineError::MissingPair { .. } => loaded.error_at("pairs", e.to_string()),
+        EngineError::UnstableTimeStep { .. } => {
+            let message = format!("time time_step: {e}");
+            loaded.error_at_value(&[Step::Field("time"), Step::Field("time_step")], message)
+        }
         other => other,
     })?;
     let mut lifted = None;
@@ -1865,6 +2273,42 @@ pub fn build<L: ContactLaw>(
             lift: rig.lift.zip(lifted).map(|((speed, height), wall)| (wall, speed, height)),
         },
     ))
+}
+
+/// Why a checkpoint (a file of `len` bytes, when known) could not be decoded, as a sentence
+/// (ciborium's own messages are Rust debug text).
+pub(crate) fn unreadable_checkpoint(
+    e: &ciborium::de::Error<std::io::Error>,
+    len: Option<usize>,
+) -> String {
+    use ciborium::de::Error;
+    let what = match e {
+        Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => match len {
+            Some(len) => format!("it ends too early (truncated at byte {len}?)"),
+            None => "its engine state ends too early (truncated?)".to_owned(),
+        },
+        Error::Io(io) => format!("reading it failed: {io}"),
+        Error::Syntax(offset) => format!("it is not CBOR (bad data at byte {offset})"),
+        Error::Semantic(Some(offset), message) => {
+            format!("its data do not fit a checkpoint at byte {offset}: {message}")
+        }
+        Error::Semantic(None, message) => format!("its data do not fit a checkpoint: {message}"),
+        Error::RecursionLimitExceeded => "it nests too deeply to be a checkpoint".to_owned(),
+    };
+    format!(
+        "is not a readable checkpoint: {what}; delete it and run without --resume to start over"
+    )
+}
+
+/// The template name and bounding radius (m) of the smallest body the factory's types can make.
+fn smallest_body(templates: &[ParticleTemplate], types: &[ParticleType]) -> Option<(String, f64)> {
+    types
+        .iter()
+        .filter_map(|ty| {
+            let t = templates.get(ty.template)?;
+            Some((t.name.clone(), t.bounding_radius() * ty.size.scale_range().0))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// What the runner needs to know about the rig.
@@ -1906,7 +2350,7 @@ fn run_with_law<L: ContactLaw + 'static>(
         let file: CheckpointFile =
             ciborium::from_reader(bytes.as_slice()).map_err(|e| EngineError::Io {
                 path: checkpoint_path.display().to_string(),
-                message: format!("not a readable checkpoint: {e}"),
+                message: unreadable_checkpoint(&e, Some(bytes.len())),
             })?;
         if file.scenario != loaded.text {
             return Err(EngineError::Io {
