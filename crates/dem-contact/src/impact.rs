@@ -30,6 +30,11 @@ use crate::{ContactForce, ContactLaw, Kinematics, Material, PairCoefficients, Pa
 /// Steps per critical time step when no time step is given.
 pub const DEFAULT_STEPS_PER_CRITICAL_TIME: f64 = 200.0;
 
+/// The fewest steps a contact must last when the time step is given: fewer do not resolve the
+/// force's rise and fall, and the rebound comes out as noise (a step of 1e-3 s across a 5e-5 s
+/// contact once gave a restitution of 182).
+pub const MIN_STEPS_PER_CONTACT: f64 = 20.0;
+
 /// The largest number of steps an impact may take before it is reported as not separating.
 pub const MAX_STEPS: u64 = 50_000_000;
 
@@ -333,6 +338,36 @@ pub enum ImpactError {
         /// The smaller radius (m).
         radius: f64,
     },
+    /// A given time step above the law's critical step for these bodies.
+    #[error(
+        "time step {dt:e} s exceeds the law's critical time step {critical:e} s for these \
+         bodies, so the contact cannot be resolved; use at most {suggested:e} s (the default, \
+         without --dt, is the critical step / 200)"
+    )]
+    UnstableTimeStep {
+        /// The time step given (s).
+        dt: f64,
+        /// The law's critical time step (s).
+        critical: f64,
+        /// A step that resolves the contact (s).
+        suggested: f64,
+    },
+    /// A given time step too coarse for the contact it simulated.
+    #[error(
+        "the contact lasted {steps} steps of {dt:e} s ({contact_time:e} s): at least \
+         {MIN_STEPS_PER_CONTACT} steps are needed to resolve it, so the results would be \
+         meaningless; use at most {suggested:e} s"
+    )]
+    UnresolvedContact {
+        /// Steps with a non-zero force.
+        steps: u64,
+        /// The time step given (s).
+        dt: f64,
+        /// The contact's duration (s).
+        contact_time: f64,
+        /// A step that resolves it: the duration / (10 × the minimum) (s).
+        suggested: f64,
+    },
     /// The bodies were still together after [`MAX_STEPS`] steps (e.g. held by cohesion).
     #[error("the bodies did not separate within {steps} steps of {dt} s")]
     NoSeparation {
@@ -420,7 +455,9 @@ fn centre_relative_velocity(body: &Sphere, partner: &Partner) -> Vector3<f64> {
 ///
 /// # Errors
 /// [`ImpactError::Param`] for bad parameters (naming them), [`ImpactError::NoSeparation`] if the
-/// bodies stay together.
+/// bodies stay together; with a given `dt`, [`ImpactError::UnstableTimeStep`] above the law's
+/// critical step and [`ImpactError::UnresolvedContact`] when the contact lasted fewer than
+/// [`MIN_STEPS_PER_CONTACT`] steps.
 pub fn simulate_impact<L: ContactLaw>(
     law: &L,
     setup: &ImpactSetup,
@@ -432,9 +469,19 @@ pub fn simulate_impact<L: ContactLaw>(
     let pair = law.pair(&setup.material, &partner_material, &setup.coefficients)?;
     let (body, partner) = initial_bodies(setup);
     let bodies = contact_kinematics(&body, &partner, 1.0)?.bodies;
+    let critical = law.critical_time_step(&pair, &bodies);
     let dt = match setup.dt {
-        Some(dt) => dt,
-        None => law.critical_time_step(&pair, &bodies) / DEFAULT_STEPS_PER_CRITICAL_TIME,
+        Some(dt) => {
+            if dt > critical {
+                return Err(ImpactError::UnstableTimeStep {
+                    dt,
+                    critical,
+                    suggested: critical / DEFAULT_STEPS_PER_CRITICAL_TIME,
+                });
+            }
+            dt
+        }
+        None => critical / DEFAULT_STEPS_PER_CRITICAL_TIME,
     };
     let range = law.interaction_range(&pair, &bodies);
     let mut system = TwoBodySystem::new(law, pair, body, partner, Vector3::zeros(), dt)?;
@@ -485,10 +532,20 @@ pub fn simulate_impact<L: ContactLaw>(
     let tangential_scale = before_u.norm() + (before_c - before_u).norm();
     let tangential_restitution =
         (before_c.x.abs() > 1e-12 * tangential_scale).then(|| after_c.x / before_c.x);
+    let contact_time = first_force_time.map_or(0.0, |first| last_force_time - first + dt);
+    let contact_steps = (contact_time / dt).round() as u64;
+    if setup.dt.is_some() && touched && (contact_steps as f64) < MIN_STEPS_PER_CONTACT {
+        return Err(ImpactError::UnresolvedContact {
+            steps: contact_steps,
+            dt,
+            contact_time,
+            suggested: contact_time / (10.0 * MIN_STEPS_PER_CONTACT),
+        });
+    }
     let summary = ImpactSummary {
         max_overlap_m: max_overlap,
         max_normal_force_n: max_normal_force,
-        contact_time_s: first_force_time.map_or(0.0, |first| last_force_time - first + dt),
+        contact_time_s: contact_time,
         normal_restitution: -after_u.dot(&normal) / before_u.dot(&normal),
         tangential_restitution,
         rebound_angle_deg: after_u.x.atan2(-after_u.dot(&normal)).to_degrees(),
