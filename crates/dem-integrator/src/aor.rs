@@ -546,6 +546,7 @@ fn header_columns(
 /// [`AorError::Parse`] at the line and column of a missing header column, a missing or
 /// unreadable field, a non-finite value or a radius that is not positive.
 pub fn parse_engine_csv(text: &str, path: &str) -> Result<Vec<SphereAt>, AorError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l));
     let Some((header_line, header)) = lines.by_ref().find(|(_, l)| !l.trim().is_empty()) else {
         return Err(parse_error(path, 1, 1, "empty file: expected the header x,y,z,r,...".into()));
@@ -573,6 +574,7 @@ pub fn parse_engine_csv(text: &str, path: &str) -> Result<Vec<SphereAt>, AorErro
 /// or non-finite value, a radius that is not positive, or a row count that differs from the
 /// dump's `NUMBER OF ATOMS`.
 pub fn parse_positions(text: &str, path: &str) -> Result<Vec<SphereAt>, AorError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.lines().collect();
     let Some(atoms) = lines.iter().position(|l| l.starts_with("ITEM: ATOMS")) else {
         let mut spheres = Vec::new();

@@ -38,8 +38,10 @@ impl Table {
         Ok(Self { columns, rows })
     }
 
-    /// Parses comma-separated text with a header row.
+    /// Parses comma-separated text with a header row. A UTF-8 byte-order mark at the start (what
+    /// Excel's "CSV UTF-8" writes) is skipped.
     pub fn parse_csv(text: &str) -> Result<Self> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut lines = text
             .lines()
             .enumerate()

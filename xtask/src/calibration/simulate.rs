@@ -213,6 +213,7 @@ pub fn final_spheres(dir: &Path) -> Result<Vec<Sphere>> {
     let path = dir.join("final.csv");
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut spheres = Vec::new();
     for (n, line) in text.lines().enumerate().skip(1) {
         let mut cells = line.split(',').map(str::trim);

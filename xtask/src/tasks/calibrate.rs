@@ -84,7 +84,10 @@ pub fn run(args: Args) -> Result<()> {
 
 /// `--responses`: the analysis half on given responses.
 fn analyse_given(config: &CalibrationConfig, path: &Path, out: &Path) -> Result<()> {
-    let (coded, responses) = read_responses(config, path)?;
+    let (coded, responses, warnings) = read_responses(config, path)?;
+    for warning in &warnings {
+        eprintln!("warning: {warning}");
+    }
     let analysis = analyse(config, &coded, &responses)
         .with_context(|| format!("analysing {}", path.display()))?;
     let design: Vec<DesignRow> = coded
@@ -103,7 +106,8 @@ fn analyse_given(config: &CalibrationConfig, path: &Path, out: &Path) -> Result<
             wall_s: 0.0,
         })
         .collect();
-    let notes = vec![format!("Responses read from {}; nothing was simulated.", path.display())];
+    let mut notes = vec![format!("Responses read from {}; nothing was simulated.", path.display())];
+    notes.extend(warnings);
     let input = ReportInput {
         config,
         profile: "responses",
@@ -355,33 +359,114 @@ pub fn workspace_target() -> PathBuf {
     })
 }
 
-/// Reads a responses CSV: one coded column per configured factor (by name), the response last.
+/// Reads a responses CSV: one column per configured factor (by name), the response last.
 /// Cell errors name their line and column (dem-stats' reader).
+///
+/// The factor columns should be coded, but a column in actual units is recognised rather than
+/// taken as coded: a column whose values are all design levels in coded units (0, ±1, ±α) is
+/// coded; one whose values are all the factor's actual values at those levels, or one with a
+/// value outside ±α and every value inside the factor's actual range at ±α, is read as actual
+/// units and converted (with a warning, returned, that `calibrate` prints on stderr and puts in
+/// the report's notes); a column within ±α that is also inside the actual range but not at the
+/// design levels stays coded, with a warning; anything else is an error naming the column.
 fn read_responses(
     config: &CalibrationConfig,
     path: &std::path::Path,
-) -> Result<(Vec<Vec<f64>>, Vec<f64>)> {
+) -> Result<(Vec<Vec<f64>>, Vec<f64>, Vec<String>)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let table = Table::parse_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let Some(response_column) = table.columns().len().checked_sub(1) else {
         bail!("{}: no columns", path.display());
     };
+    let alpha = CcdSpec {
+        factors: config.factors.len(),
+        alpha: alpha(config.design.alpha),
+        centre_points: config.design.centre_points,
+        seed: config.design.seed,
+    }
+    .build()
+    .map_err(|e| anyhow::anyhow!("field `design`: {e}"))?
+    .alpha();
     let mut columns = Vec::new();
     for name in config.factor_names() {
         let index =
             table.column_index(&name).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         if index == response_column {
             bail!(
-                "{}: the last column is the response, but it is named like factor {name:?}",
+                "{}: the last column is the response, but it is named like factor `{name}`",
                 path.display()
             );
         }
         columns.push(index);
     }
-    let coded = table.rows().iter().map(|row| columns.iter().map(|&c| row[c]).collect()).collect();
+    let mut coded: Vec<Vec<f64>> =
+        table.rows().iter().map(|row| columns.iter().map(|&c| row[c]).collect()).collect();
+    let mut warnings = Vec::new();
+    for (j, factor) in config.factors.iter().enumerate() {
+        let values: Vec<f64> = coded.iter().map(|row| row[j]).collect();
+        let (mid, half) = ((factor.high + factor.low) / 2.0, (factor.high - factor.low) / 2.0);
+        let levels = [-alpha, -1.0, 0.0, 1.0, alpha];
+        // Within 1e-3 coded units of a level: Design-Expert and the study print α = 1.68179 as
+        // 1.682.
+        let at_level = |v: f64, scale: f64, to: &dyn Fn(f64) -> f64| {
+            levels.iter().any(|&l| (v - to(l)).abs() <= 1e-3 * scale.max(1e-300))
+        };
+        let coded_levels = values.iter().all(|&v| at_level(v, 1.0, &|l| l));
+        let actual_levels = values.iter().all(|&v| at_level(v, half, &|l| mid + l * half));
+        let slack = 1e-3;
+        let in_coded = |v: f64| v.abs() <= alpha + slack;
+        let in_actual = |v: f64| (v - mid).abs() <= (alpha + slack) * half;
+        let all_coded = values.iter().all(|&v| in_coded(v));
+        let all_actual = values.iter().all(|&v| in_actual(v));
+        let shown = format!("{}: column `{}`", path.display(), factor.name);
+        let convert = if coded_levels {
+            false
+        } else if actual_levels || (!all_coded && all_actual) {
+            warnings.push(format!(
+                "{shown} is in actual units (its values are {}), not coded: converted with the \
+                 factor's range {} at -1 to {} at +1",
+                if actual_levels { "the factor's actual levels" } else { "outside ±α" },
+                factor.low,
+                factor.high
+            ));
+            true
+        } else if all_coded {
+            if all_actual {
+                warnings.push(format!(
+                    "{shown}: read as coded, but its values are not the design's levels (0, ±1, \
+                     ±{alpha:.4}) and would also fit actual units ({} at -1 to {} at +1); give \
+                     coded values",
+                    factor.low, factor.high
+                ));
+            }
+            false
+        } else {
+            let bad = values.iter().find(|&&v| !in_coded(v)).copied().unwrap_or(f64::NAN);
+            bail!(
+                "{shown}: the value {bad} is neither coded (within ±{alpha:.4}) nor in actual \
+                 units (within {} to {}, the factor's range at ±α)",
+                mid - alpha * half,
+                mid + alpha * half
+            );
+        };
+        if convert {
+            for row in &mut coded {
+                row[j] = (row[j] - mid) / half;
+            }
+        }
+    }
     let responses = table.rows().iter().map(|row| row[response_column]).collect();
-    Ok((coded, responses))
+    Ok((coded, responses, warnings))
+}
+
+/// [`read_responses`] for the loader tests elsewhere in xtask.
+#[cfg(test)]
+pub fn read_responses_for_tests(
+    config: &CalibrationConfig,
+    path: &std::path::Path,
+) -> Result<(Vec<Vec<f64>>, Vec<f64>, Vec<String>)> {
+    read_responses(config, path)
 }
 
 #[cfg(test)]
@@ -422,6 +507,42 @@ mod tests {
             assert!(out.join(file).is_file(), "{file} missing");
         }
         std::fs::remove_dir_all(&out)?;
+        Ok(())
+    }
+
+    /// The study's first rows in actual units (a 0.1–0.3, b 0.3–0.7, c 0.1–0.3 at ±1, in the
+    /// default configuration) are recognised, converted back to the coded design and reported;
+    /// the same rows coded are read as they are; a BOM (Excel's "CSV UTF-8") is skipped.
+    #[test]
+    fn responses_in_actual_units_are_converted_with_a_warning() -> Result<()> {
+        let dir = std::env::temp_dir().join(format!("calibrate-actual-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let config = CalibrationConfig::load(std::path::Path::new(DEFAULT_CONFIG_PATH))?;
+        let csv = dir.join("actual.csv");
+        std::fs::write(
+            &csv,
+            "\u{feff}a,b,c,y\n0.1,0.3,0.1,39.94\n0.3,0.3,0.1,39.82\n0.2,0.5,0.2,41.0\n",
+        )?;
+        let (coded, responses, warnings) = read_responses(&config, &csv)?;
+        let expected = [[-1.0, -1.0, -1.0], [1.0, -1.0, -1.0], [0.0, 0.0, 0.0]];
+        for (row, want) in coded.iter().zip(expected) {
+            for (got, want) in row.iter().zip(want) {
+                assert!((got - want).abs() < 1e-12, "{coded:?}");
+            }
+        }
+        assert_eq!(responses, vec![39.94, 39.82, 41.0]);
+        assert_eq!(warnings.len(), 3, "{warnings:?}");
+        assert!(warnings[0].contains("column `a` is in actual units"), "{warnings:?}");
+        std::fs::write(&csv, "\u{feff}a,b,c,y\n-1,-1,-1,39.94\n1,-1,-1,39.82\n0,0,0,41.0\n")?;
+        let (again, _, warnings) = read_responses(&config, &csv)?;
+        for (row, want) in again.iter().zip(expected) {
+            assert_eq!(row, &want.to_vec());
+        }
+        assert!(warnings.is_empty(), "{warnings:?}");
+        std::fs::write(&csv, "a,b,c,y\n-1,-1,-1,39.94\n5,-1,-1,39.82\n0,0,0,41.0\n")?;
+        let e = format!("{:#}", read_responses(&config, &csv).unwrap_err());
+        assert!(e.contains("column `a`: the value 5 is neither coded"), "{e}");
+        std::fs::remove_dir_all(&dir)?;
         Ok(())
     }
 
