@@ -6,6 +6,8 @@
 mod calibration;
 mod diagnose;
 mod executor;
+#[cfg(test)]
+mod loader_fuzz;
 mod markdown;
 mod plots;
 mod ron_file;
@@ -53,7 +55,55 @@ enum Task {
     LiggghtsAor(tasks::liggghts_aor::Args),
 }
 
-fn main() -> anyhow::Result<()> {
+/// Whether a panic's message is Rust's "failed printing to stdout: Broken pipe" (`println!`
+/// into a pipe whose reader has gone, as `cargo xtask run S.ron --check | head -1`).
+fn is_broken_pipe_panic(info: &std::panic::PanicHookInfo<'_>) -> bool {
+    let payload = info.payload();
+    let message = payload
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| payload.downcast_ref::<&str>().copied())
+        .unwrap_or("");
+    message.starts_with("failed printing to std") && message.contains("Broken pipe")
+}
+
+/// Whether an error is, at its root, a write into a closed pipe.
+fn is_broken_pipe_error(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// The exit status of a process ended by SIGPIPE in a shell (128 + 13), what `head` leaves its
+/// writer with when the writer keeps the default signal handling.
+const BROKEN_PIPE_STATUS: i32 = 141;
+
+fn main() -> std::process::ExitCode {
+    // A reader that stops early (`| head`) is not an error: end quietly with the status a
+    // SIGPIPE-killed process gets, instead of a panic or an error message. (Rust ignores
+    // SIGPIPE, and restoring its default would need unsafe code, which the workspace forbids.)
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if is_broken_pipe_panic(info) {
+            std::process::exit(BROKEN_PIPE_STATUS);
+        }
+        default_hook(info);
+    }));
+    match run_task() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe_error(&e) => {
+            std::process::ExitCode::from(BROKEN_PIPE_STATUS as u8)
+        }
+        Err(e) => {
+            eprintln!("Error: {e:?}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run_task() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.task {
         Task::Calibrate(a) => tasks::calibrate::run(a),
