@@ -22,17 +22,78 @@ pub fn implicit_some() -> ron::Options {
 /// Parses RON `text`; an error reads `origin:line:column: message` (`origin` is usually the
 /// file's path as displayed).
 pub fn parse<T: DeserializeOwned>(text: &str, origin: &str, options: &ron::Options) -> Result<T> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     options.from_str(text).map_err(|e| {
         anyhow::anyhow!("{origin}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code)
     })
 }
 
-/// Reads and parses the RON file at `path`. A file that cannot be read is an error saying
-/// "reading the `what` `path`"; a parse error names `path:line:column` (see [`parse`]).
-pub fn load<T: DeserializeOwned>(path: &Path, what: &str, options: &ron::Options) -> Result<T> {
+/// The steps of a dotted field path as the configuration checks name fields (`factors[1].low`,
+/// `profiles.quick`, `target.sd_deg`): a name after a dot is a struct field, except that a name
+/// after `map_fields` (the fields that are maps keyed by strings) is a map key; `[i]` is a list
+/// element.
+fn steps<'a>(path: &'a str, map_fields: &[&str]) -> Vec<dem_integrator::scenario::Step<'a>> {
+    use dem_integrator::scenario::Step;
+    let mut steps = Vec::new();
+    let mut previous: Option<&str> = None;
+    for part in path.split('.') {
+        let (name, indices) = part.split_once('[').map_or((part, ""), |(n, rest)| (n, rest));
+        if !name.is_empty() {
+            let step = if previous.is_some_and(|p| map_fields.contains(&p)) {
+                Step::Key(name)
+            } else {
+                Step::Field(name)
+            };
+            steps.push(step);
+            previous = Some(name);
+        }
+        for index in indices.split('[') {
+            if let Ok(i) = index.trim_end_matches(']').parse::<usize>() {
+                steps.push(Step::Item(i));
+                previous = None;
+            }
+        }
+    }
+    steps
+}
+
+/// `message` located in the RON `text` it is about: a message naming a field as
+/// ``field `path` `` (the convention of the configuration checks) gets the line and column of
+/// that field, `origin:line:column: message`; any other, or a field the text does not show,
+/// `origin: message`. `map_fields` are the fields that are maps with string keys.
+pub fn locate(text: &str, origin: &str, message: &str, map_fields: &[&str]) -> String {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let path = message
+        .split_once("field `")
+        .and_then(|(_, rest)| rest.split_once('`'))
+        .map(|(path, _)| path);
+    let position = path.and_then(|path| {
+        let steps = steps(path, map_fields);
+        dem_integrator::scenario::ron_position(text, &steps)
+    });
+    match position {
+        Some((line, column)) => format!("{origin}:{line}:{column}: {message}"),
+        None => format!("{origin}: {message}"),
+    }
+}
+
+/// Reads, parses and checks the RON file at `path`. A file that cannot be read is an error saying
+/// "reading the `what` `path`"; a parse error names `path:line:column` (see [`parse`]); then
+/// `check` runs, and its error (a message naming ``field `path` ``) is located by [`locate`].
+pub fn load_checked<T: DeserializeOwned>(
+    path: &Path,
+    what: &str,
+    options: &ron::Options,
+    map_fields: &[&str],
+    check: impl FnOnce(&T) -> Result<()>,
+) -> Result<T> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the {what} {}", path.display()))?;
-    parse(&text, &path.display().to_string(), options)
+    let origin = path.display().to_string();
+    let value: T = parse(&text, &origin, options)?;
+    check(&value)
+        .map_err(|e| anyhow::anyhow!(locate(&text, &origin, &format!("{e:#}"), map_fields)))?;
+    Ok(value)
 }
 
 #[cfg(test)]
@@ -66,7 +127,8 @@ mod tests {
     #[test]
     fn an_unreadable_file_is_named() {
         let path = Path::new("/nonexistent/dir/missing.ron");
-        let e = format!("{:#}", load::<Probe>(path, "probe file", &options()).unwrap_err());
+        let e = load_checked::<Probe>(path, "probe file", &options(), &[], |_| Ok(()));
+        let e = format!("{:#}", e.unwrap_err());
         assert!(e.starts_with("reading the probe file /nonexistent/dir/missing.ron"), "{e}");
     }
 }

@@ -154,12 +154,16 @@ pub struct Profile {
 }
 
 impl CalibrationConfig {
-    /// Reads and checks a configuration; errors name the file, line, column and field.
+    /// Reads and checks a configuration; errors name the file, line, column and field (a check's
+    /// error at the line and column of the field it names).
     pub fn load(path: &Path) -> Result<Self> {
-        let config: Self =
-            crate::ron_file::load(path, "calibration config", &crate::ron_file::options())?;
-        config.check().with_context(|| format!("in {}", path.display()))?;
-        Ok(config)
+        crate::ron_file::load_checked(
+            path,
+            "calibration config",
+            &crate::ron_file::options(),
+            &["profiles"],
+            Self::check,
+        )
     }
 
     /// Consistency checks that the types alone cannot express.
@@ -172,8 +176,9 @@ impl CalibrationConfig {
         }
         for (i, f) in self.factors.iter().enumerate() {
             if !(f.low.is_finite() && f.high.is_finite() && f.low < f.high) {
+                let field = if f.low.is_finite() { "high" } else { "low" };
                 bail!(
-                    "field `factors[{i}]` ({}): needs finite low < high, got {} and {}",
+                    "field `factors[{i}].{field}` ({}): needs finite low < high, got {} and {}",
                     f.name,
                     f.low,
                     f.high
@@ -197,7 +202,26 @@ impl CalibrationConfig {
                 }
             }
         }
+        match self.design.alpha {
+            Alpha::Value(alpha) if !(alpha.is_finite() && alpha > 0.0) => {
+                bail!("field `design.alpha`: Value({alpha}) needs a finite α > 0");
+            }
+            _ => {}
+        }
+        if self.design.centre_points == Some(0) {
+            bail!(
+                "field `design.centre_points`: a central composite design needs at least one \
+                 centre point (for the pure error); give ≥ 1 or leave it out"
+            );
+        }
         let t = &self.target;
+        for (field, value) in
+            [("angle_deg", t.angle_deg), ("lower_deg", t.lower_deg), ("upper_deg", t.upper_deg)]
+        {
+            if !value.is_finite() {
+                bail!("field `target.{field}`: needs a finite angle (degrees), got {value}");
+            }
+        }
         if !(t.lower_deg < t.angle_deg && t.angle_deg < t.upper_deg) {
             bail!(
                 "field `target`: needs lower_deg < angle_deg < upper_deg, got {} < {} < {}",
@@ -210,15 +234,28 @@ impl CalibrationConfig {
             bail!("field `target.sd_deg`: needs a finite value ≥ 0, got {}", t.sd_deg);
         }
         let m = &self.measurement;
-        if m.azimuths == 0 || m.image_width_px < 64 {
-            bail!("field `measurement`: needs azimuths ≥ 1 and image_width_px ≥ 64");
+        if m.azimuths == 0 {
+            bail!("field `measurement.azimuths`: needs at least 1 silhouette azimuth, got 0");
+        }
+        if m.image_width_px < 64 {
+            bail!(
+                "field `measurement.image_width_px`: needs ≥ 64 pixels, got {}",
+                m.image_width_px
+            );
         }
         if !(0.0 <= m.band.0 && m.band.0 < m.band.1 && m.band.1 <= 1.0) {
-            bail!("field `measurement.band`: needs 0 ≤ low < high ≤ 1, got {:?}", m.band);
+            bail!(
+                "field `measurement.band`: needs 0 ≤ low < high ≤ 1, got ({}, {})",
+                m.band.0,
+                m.band.1
+            );
         }
         for (name, p) in &self.profiles {
-            if p.repeats == 0 || p.verification_repeats == 0 {
-                bail!("field `profiles.{name}`: repeats and verification_repeats must be ≥ 1");
+            if p.repeats == 0 {
+                bail!("field `profiles.{name}.repeats`: simulations per design point must be ≥ 1");
+            }
+            if p.verification_repeats == 0 {
+                bail!("field `profiles.{name}.verification_repeats`: must be ≥ 1");
             }
         }
         Ok(())

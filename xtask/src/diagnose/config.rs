@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
 
 use super::changes::Change;
@@ -250,12 +250,16 @@ pub struct SelftestSize {
 }
 
 impl DiagnoseConfig {
-    /// Reads and checks a configuration; errors name the file, line, column and field.
+    /// Reads and checks a configuration; errors name the file, line, column and field (a check's
+    /// error at the line and column of the field it names).
     pub fn load(path: &Path) -> Result<Self> {
-        let config: Self =
-            crate::ron_file::load(path, "diagnosis config", &crate::ron_file::implicit_some())?;
-        config.check().with_context(|| format!("in {}", path.display()))?;
-        Ok(config)
+        crate::ron_file::load_checked(
+            path,
+            "diagnosis config",
+            &crate::ron_file::implicit_some(),
+            &[],
+            Self::check,
+        )
     }
 
     /// Checks what the types cannot.
@@ -267,23 +271,34 @@ impl DiagnoseConfig {
         if free > 2 {
             bail!("field `calibrated`: at most two parameters can be refitted, got {free}");
         }
-        for c in &self.calibrated {
+        for (i, c) in self.calibrated.iter().enumerate() {
             let (lo, hi) = c.bounds;
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                bail!("field `calibrated` ({}): bounds need finite low < high", c.name);
+                bail!(
+                    "field `calibrated[{i}].bounds` ({}): bounds need finite low < high, got \
+                     ({lo}, {hi})",
+                    c.name
+                );
             }
             if let Some((dlo, dhi)) = c.design_range
                 && !(dlo.is_finite() && dhi.is_finite() && dlo < dhi)
             {
-                bail!("field `calibrated` ({}): design_range needs finite low < high", c.name);
+                bail!(
+                    "field `calibrated[{i}].design_range` ({}): design_range needs finite low < \
+                     high, got ({dlo}, {dhi})",
+                    c.name
+                );
             }
             if !c.value.is_finite() {
-                bail!("field `calibrated` ({}): the value is not finite", c.name);
+                bail!("field `calibrated[{i}].value` ({}): the value is not finite", c.name);
             }
         }
         let d = &self.design;
-        if !(2..=3).contains(&d.calibrated_levels) || !(2..=3).contains(&d.effect_levels) {
-            bail!("field `design`: calibrated_levels and effect_levels must be 2 or 3");
+        if !(2..=3).contains(&d.calibrated_levels) {
+            bail!("field `design.calibrated_levels`: must be 2 or 3, got {}", d.calibrated_levels);
+        }
+        if !(2..=3).contains(&d.effect_levels) {
+            bail!("field `design.effect_levels`: must be 2 or 3, got {}", d.effect_levels);
         }
         if d.replicates < 2 {
             bail!("field `design.replicates`: at least 2, for the repeat scatter");
@@ -304,17 +319,50 @@ impl DiagnoseConfig {
                 bail!("field `selftest.measure`: the synthetic tests must measure something");
             }
             if !(0.0 <= s.strength.0 && s.strength.0 <= s.strength.1 && s.strength.1 <= 1.0) {
-                bail!("field `selftest.strength`: needs 0 ≤ low ≤ high ≤ 1");
+                bail!(
+                    "field `selftest.strength`: needs 0 ≤ low ≤ high ≤ 1, got ({}, {})",
+                    s.strength.0,
+                    s.strength.1
+                );
             }
-            for size in [&s.quick, &s.full] {
+            if !(s.calibrated_spread.is_finite() && s.calibrated_spread >= 0.0) {
+                bail!(
+                    "field `selftest.calibrated_spread`: needs a finite fraction ≥ 0, got {}",
+                    s.calibrated_spread
+                );
+            }
+            for (name, size) in [("quick", &s.quick), ("full", &s.full)] {
                 if size.repeats == 0 {
-                    bail!("field `selftest`: repeats must be ≥ 1");
+                    bail!("field `selftest.{name}.repeats`: repeats must be ≥ 1");
+                }
+                if size.design_seeds == Some(0) {
+                    bail!("field `selftest.{name}.design_seeds`: at least 1");
                 }
             }
         }
         let m = &self.measurement;
-        if m.azimuths == 0 || m.image_width_px < 64 {
-            bail!("field `measurement`: needs azimuths ≥ 1 and image_width_px ≥ 64");
+        if m.azimuths == 0 {
+            bail!("field `measurement.azimuths`: needs at least 1 silhouette azimuth, got 0");
+        }
+        if m.image_width_px < 64 {
+            bail!(
+                "field `measurement.image_width_px`: needs ≥ 64 pixels, got {}",
+                m.image_width_px
+            );
+        }
+        let u = &self.expected_uncertainty;
+        if u.repeats == 0 {
+            bail!("field `expected_uncertainty.repeats`: a new test needs at least 1 repeat");
+        }
+        for (field, value) in
+            [("angle", u.angle), ("length", u.length), ("mass", u.mass), ("time", u.time)]
+        {
+            if !(value.is_finite() && value >= 0.0) {
+                bail!(
+                    "field `expected_uncertainty.{field}`: needs a finite uncertainty ≥ 0, got \
+                     {value}"
+                );
+            }
         }
         Ok(())
     }

@@ -262,14 +262,47 @@ pub fn parse(text: &str, path: &str) -> Result<ObservationsFile> {
     crate::ron_file::parse(text, path, &crate::ron_file::implicit_some())
 }
 
-/// Reads and checks an observations file.
+/// Reads and checks an observations file; a check's error about a condition's field is at that
+/// field's line and column (`path:line:column: condition `…`, field `…`: …`).
 pub fn load(path: &Path) -> Result<Observations> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the observations file {}", path.display()))?;
+    let origin = path.display().to_string();
     let file: ObservationsFile =
-        crate::ron_file::load(path, "observations file", &crate::ron_file::implicit_some())?;
+        crate::ron_file::parse(&text, &origin, &crate::ron_file::implicit_some())?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut obs = check(&file, dir).with_context(|| path.display().to_string())?;
+    let mut obs =
+        check(&file, dir).map_err(|e| locate(&text, &origin, &file, &format!("{e:#}")))?;
     obs.path = Some(path.to_path_buf());
     Ok(obs)
+}
+
+/// A check's error located in the file's `text`: a message about ``condition `NAME`, field
+/// `FIELD` `` at that field of that condition's `measured` (the condition's entry if the field is
+/// not written there), any other at the file.
+fn locate(text: &str, origin: &str, file: &ObservationsFile, message: &str) -> anyhow::Error {
+    use dem_integrator::scenario::{Step, ron_position};
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let name = message
+        .split_once("condition `")
+        .and_then(|(_, rest)| rest.split_once('`'))
+        .map(|(name, _)| name);
+    let field = message
+        .split_once("field `")
+        .and_then(|(_, rest)| rest.split_once('`'))
+        .map(|(field, _)| field);
+    let k = name.and_then(|name| file.conditions.iter().position(|c| c.name == name));
+    let position = k.and_then(|k| {
+        let mut steps = vec![Step::Field("conditions"), Step::Item(k)];
+        if let Some(field) = field {
+            steps.extend([Step::Field("measured"), Step::Field(field)]);
+        }
+        ron_position(text, &steps)
+    });
+    match position {
+        Some((line, column)) => anyhow::anyhow!("{origin}:{line}:{column}: {message}"),
+        None => anyhow::anyhow!("{origin}: {message}"),
+    }
 }
 
 /// Writes an observations file as RON.
@@ -314,6 +347,11 @@ pub fn convert(q: &Quantity, dimension: Dimension, what: &str) -> Result<Observe
     | Quantity::Summary { uncertainty, .. }) = q;
     if !uncertainty.is_finite() {
         bail!("{what}: the uncertainty {uncertainty} is not finite");
+    }
+    if *uncertainty < 0.0 {
+        bail!(
+            "{what}: the uncertainty {uncertainty} is negative (give a standard uncertainty ≥ 0)"
+        );
     }
     match q {
         Quantity::Values { values, uncertainty, .. } => {

@@ -61,10 +61,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 ReposeRig::default()
             };
             let summary = format!(
-                "plate radius {} m at z = {} m, funnel top at z = {:?} m",
+                "plate radius {} m at z = {} m, {}",
                 rig.plate_radius(),
                 rig.plate_z(),
                 rig.funnel_top_z()
+                    .map_or("no funnel".to_owned(), |z| format!("funnel top at z = {z} m"))
             );
             (rig.to_mesh(args.segments)?, summary)
         }

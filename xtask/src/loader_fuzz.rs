@@ -1,0 +1,187 @@
+//! Mutated configuration files never make a loader panic (issue #31): the calibration and
+//! diagnosis configurations, observation files and response CSVs, each read from a shipped file
+//! with random edits (characters deleted, repeated, swapped, the text cut short, a number
+//! replaced by -1, 0, NaN, 1e308, …), give `Ok` or an error, and every error a located one where
+//! it names a field.
+
+use std::path::{Path, PathBuf};
+
+use proptest::prelude::*;
+
+use crate::calibration::config::CalibrationConfig;
+use crate::diagnose::config::DiagnoseConfig;
+
+/// One random edit of a text, as a user's slip or a damaged file would make it.
+#[derive(Clone, Debug)]
+enum Mutation {
+    /// Delete `len` characters at `at` (a fraction of the length).
+    Delete(f64, usize),
+    /// Repeat `len` characters at `at`.
+    Duplicate(f64, usize),
+    /// Replace the `k`-th number (modulo their count) with one of the awkward values.
+    Number(usize, usize),
+    /// Swap the characters at `at` and the next.
+    Swap(f64),
+    /// Cut the text at `at`.
+    Truncate(f64),
+}
+
+/// Values that break naive checks: negative, zero, not a number, overflowing, huge.
+const AWKWARD: [&str; 8] = ["-1", "0", "NaN", "1e308", "-0.0", "inf", "1e-320", "99999999999"];
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        (0.0..1.0f64, 1usize..40).prop_map(|(a, n)| Mutation::Delete(a, n)),
+        (0.0..1.0f64, 1usize..40).prop_map(|(a, n)| Mutation::Duplicate(a, n)),
+        (0usize..10_000, 0usize..AWKWARD.len()).prop_map(|(k, v)| Mutation::Number(k, v)),
+        (0.0..1.0f64).prop_map(Mutation::Swap),
+        (0.0..1.0f64).prop_map(Mutation::Truncate),
+    ]
+}
+
+/// Spans (in characters) of the numbers of `text`: a digit run with its sign, point and exponent.
+fn numbers(chars: &[char]) -> Vec<(usize, usize)> {
+    let mut spans = Vec::new();
+    let mut i = 0;
+    while i < chars.len() {
+        let starts = chars[i].is_ascii_digit()
+            && (i == 0 || !(chars[i - 1].is_alphanumeric() || chars[i - 1] == '_'));
+        if !starts {
+            i += 1;
+            continue;
+        }
+        let start = if i > 0 && chars[i - 1] == '-' { i - 1 } else { i };
+        let mut j = i;
+        while j < chars.len()
+            && (chars[j].is_ascii_digit()
+                || matches!(chars[j], '.' | 'e' | 'E' | '_')
+                || (matches!(chars[j], '-' | '+') && matches!(chars[j - 1], 'e' | 'E')))
+        {
+            j += 1;
+        }
+        spans.push((start, j));
+        i = j;
+    }
+    spans
+}
+
+/// `text` with the edits applied in turn.
+fn mutate(text: &str, edits: &[Mutation]) -> String {
+    let mut chars: Vec<char> = text.chars().collect();
+    for edit in edits {
+        let at = |f: f64, n: usize| ((f * n as f64) as usize).min(n);
+        let n = chars.len();
+        match *edit {
+            Mutation::Delete(a, len) => {
+                let start = at(a, n);
+                chars.drain(start..(start + len).min(n));
+            }
+            Mutation::Duplicate(a, len) => {
+                let start = at(a, n);
+                let piece: Vec<char> = chars[start..(start + len).min(n)].to_vec();
+                chars.splice(start..start, piece);
+            }
+            Mutation::Number(k, v) => {
+                let spans = numbers(&chars);
+                if !spans.is_empty() {
+                    let (a, b) = spans[k % spans.len()];
+                    chars.splice(a..b, AWKWARD[v].chars());
+                }
+            }
+            Mutation::Swap(a) => {
+                let i = at(a, n);
+                if i + 1 < n {
+                    chars.swap(i, i + 1);
+                }
+            }
+            Mutation::Truncate(a) => chars.truncate(at(a, n)),
+        }
+    }
+    chars.into_iter().collect()
+}
+
+fn data(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../data").join(relative)
+}
+
+/// A scratch directory for this module's files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("xtask-loader-fuzz-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a writable temporary directory");
+    dir
+}
+
+/// Writes `text` next to the original (so relative paths still resolve) under a scratch name
+/// and loads it with `load`; `Ok` or `Err`, but never a panic (proptest reports a panic).
+fn try_load<T>(original: &Path, text: &str, load: impl Fn(&Path) -> anyhow::Result<T>) {
+    let dir = scratch(original.file_stem().and_then(|s| s.to_str()).unwrap_or("file"));
+    let path = dir.join(original.file_name().expect("a file name"));
+    std::fs::write(&path, text).expect("write the mutated file");
+    if let Err(e) = load(&path) {
+        let shown = format!("{e:#}");
+        assert!(!shown.is_empty());
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn a_mutated_calibration_config_never_panics(edits in proptest::collection::vec(mutation(), 1..4)) {
+        let original = data("calibration/default.ron");
+        let text = std::fs::read_to_string(&original).unwrap();
+        try_load(&original, &mutate(&text, &edits), CalibrationConfig::load);
+    }
+
+    #[test]
+    fn a_mutated_diagnosis_config_never_panics(edits in proptest::collection::vec(mutation(), 1..4)) {
+        for name in ["diagnose/study.ron", "diagnose/selftest.ron"] {
+            let original = data(name);
+            let text = std::fs::read_to_string(&original).unwrap();
+            try_load(&original, &mutate(&text, &edits), DiagnoseConfig::load);
+        }
+    }
+
+    #[test]
+    fn a_mutated_observations_file_never_panics(edits in proptest::collection::vec(mutation(), 1..4)) {
+        let original = data("observations/study.ron");
+        let text = std::fs::read_to_string(&original).unwrap();
+        try_load(&original, &mutate(&text, &edits), crate::diagnose::observations::load);
+    }
+
+    #[test]
+    fn a_mutated_responses_csv_never_panics(edits in proptest::collection::vec(mutation(), 1..4), bom in any::<bool>()) {
+        let text = std::fs::read_to_string(data("table4.csv")).unwrap();
+        let text = format!("{}{}", if bom { "\u{feff}" } else { "" }, mutate(&text, &edits));
+        if let Ok(table) = dem_stats::Table::parse_csv(&text) {
+            let data = dem_stats::Dataset::from_table(&table, None, None);
+            if let Ok(data) = data {
+                let _ = data.fit(dem_stats::ModelOrder::Quadratic);
+            }
+        }
+        let config = CalibrationConfig::load(Path::new(crate::calibration::config::DEFAULT_CONFIG_PATH)).unwrap();
+        try_load(&data("table4.csv"), &text, |path| crate::tasks::calibrate::read_responses_for_tests(&config, path));
+    }
+}
+
+/// A located error for a check of the calibration config: the line of the field it names.
+#[test]
+fn calibration_check_errors_name_the_line_of_their_field() {
+    let original = data("calibration/default.ron");
+    let text = std::fs::read_to_string(&original).unwrap();
+    for (old, new, field) in [
+        ("sd_deg: 2.1", "sd_deg: -2.1", "target.sd_deg"),
+        ("low: 0.3, high: 0.7", "low: 0.7, high: 0.3", "factors[1].high"),
+        ("angle_deg: 54.1", "angle_deg: NaN", "target.angle_deg"),
+    ] {
+        assert!(text.contains(old), "{old}");
+        let bad = text.replacen(old, new, 1);
+        let dir = scratch("calibration-located");
+        let path = dir.join("bad.ron");
+        std::fs::write(&path, &bad).unwrap();
+        let e = format!("{:#}", CalibrationConfig::load(&path).unwrap_err());
+        let line = bad.lines().position(|l| l.contains(new)).unwrap() + 1;
+        assert!(e.starts_with(&format!("{}:{line}:", path.display())), "{new}: {e}");
+        assert!(e.contains(&format!("field `{field}`")), "{new}: {e}");
+    }
+}
