@@ -961,6 +961,19 @@ mod tests {
         assert_eq!(numpy_sample_sd(&[1.0]), None);
     }
 
+    /// A byte-order mark before the header (a CSV saved by Excel) is not part of the column `x`.
+    #[test]
+    fn a_byte_order_mark_before_a_header_is_skipped() -> Result<(), AorError> {
+        let plain = "x,y,z,r\n0.0,0.0,0.01,0.002\n";
+        let marked = format!("\u{feff}{plain}");
+        let (a, b) = (parse_engine_csv(plain, "a.csv")?, parse_engine_csv(&marked, "b.csv")?);
+        assert_eq!(a.len(), 1);
+        assert_eq!(a, b);
+        let dump = "\u{feff}0.0 0.0 0.01 0.002\n";
+        assert_eq!(parse_positions(dump, "c.txt")?.len(), 1);
+        Ok(())
+    }
+
     #[test]
     fn deck_seeds_are_the_recorded_ones_then_primes() {
         assert_eq!((deck_seed(0), deck_seed(1)), (32_452_843, 49_979_687));

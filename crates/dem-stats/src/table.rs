@@ -156,6 +156,15 @@ mod tests {
         assert_eq!(table.rows(), [vec![1.0, 2.0, 3.0], vec![-1.5, 0.0, 0.4]]);
     }
 
+    /// Excel's "CSV UTF-8" starts with a byte-order mark, which once became part of the first
+    /// column's name (`unknown column "a"; the table has columns ["\u{feff}a", …]`).
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_column() {
+        let table = Table::parse_csv("\u{feff}a,b,y\n1,2,3\n").unwrap();
+        assert_eq!(table.columns(), ["a", "b", "y"]);
+        assert_eq!(table.column_index("a").unwrap(), 0);
+    }
+
     #[test]
     fn names_line_row_and_column_of_a_bad_cell() {
         let err = Table::parse_csv("a,b,y\n1,2,3\n1,x,3\n").unwrap_err();
