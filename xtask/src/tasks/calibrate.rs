@@ -359,6 +359,10 @@ pub fn workspace_target() -> PathBuf {
     })
 }
 
+/// A responses file as read: coded factor rows, the responses, and warnings about the columns
+/// that were not coded.
+type Responses = (Vec<Vec<f64>>, Vec<f64>, Vec<String>);
+
 /// Reads a responses CSV: one column per configured factor (by name), the response last.
 /// Cell errors name their line and column (dem-stats' reader).
 ///
@@ -369,10 +373,7 @@ pub fn workspace_target() -> PathBuf {
 /// units and converted (with a warning, returned, that `calibrate` prints on stderr and puts in
 /// the report's notes); a column within ±α that is also inside the actual range but not at the
 /// design levels stays coded, with a warning; anything else is an error naming the column.
-fn read_responses(
-    config: &CalibrationConfig,
-    path: &std::path::Path,
-) -> Result<(Vec<Vec<f64>>, Vec<f64>, Vec<String>)> {
+fn read_responses(config: &CalibrationConfig, path: &std::path::Path) -> Result<Responses> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let table = Table::parse_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
@@ -465,7 +466,7 @@ fn read_responses(
 pub fn read_responses_for_tests(
     config: &CalibrationConfig,
     path: &std::path::Path,
-) -> Result<(Vec<Vec<f64>>, Vec<f64>, Vec<String>)> {
+) -> Result<Responses> {
     read_responses(config, path)
 }
 
