@@ -65,6 +65,15 @@
 //! `lift_speed` once the fill has settled, and the pile settles again. The observables are those
 //! of [`crate::observe`].
 //!
+//! Every number the engine cannot work with is refused when the file is read
+//! ([`LoadedScenario::check_values`]), at the line and column of its field: intervals and times
+//! that are not positive, a safety factor outside (0, 1], a material's density, modulus,
+//! Poisson's ratio outside (-1, 0.5) or yield strength (on the material's line, not the pairs'),
+//! a region that is not one (said in a sentence). A factory that could insert nothing is refused
+//! rather than run to an empty result: `count: 0`, a `start` at or after `max_time`, and (when
+//! the world is built) a region too small for the smallest body. A factory whose region fills up
+//! stops with an error instead of retrying for minutes ([`crate::factory::MAX_FAILED_BODIES`]).
+//!
 //! # Files
 //! [`run_scenario`] writes into its output directory `result.json` (observables and run data),
 //! `final.csv` (spheres, for silhouettes), `final.vtu` (the settled state for ParaView),
