@@ -38,8 +38,10 @@ impl Table {
         Ok(Self { columns, rows })
     }
 
-    /// Parses comma-separated text with a header row.
+    /// Parses comma-separated text with a header row. A UTF-8 byte-order mark at the start (what
+    /// Excel's "CSV UTF-8" writes) is skipped.
     pub fn parse_csv(text: &str) -> Result<Self> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut lines = text
             .lines()
             .enumerate()
@@ -152,6 +154,15 @@ mod tests {
         let table = Table::parse_csv("# comment\na, b ,y\n1,2,3\n\n-1.5, 0 ,4e-1\n").unwrap();
         assert_eq!(table.columns(), ["a", "b", "y"]);
         assert_eq!(table.rows(), [vec![1.0, 2.0, 3.0], vec![-1.5, 0.0, 0.4]]);
+    }
+
+    /// Excel's "CSV UTF-8" starts with a byte-order mark, which once became part of the first
+    /// column's name (`unknown column "a"; the table has columns ["\u{feff}a", …]`).
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_column() {
+        let table = Table::parse_csv("\u{feff}a,b,y\n1,2,3\n").unwrap();
+        assert_eq!(table.columns(), ["a", "b", "y"]);
+        assert_eq!(table.column_index("a").unwrap(), 0);
     }
 
     #[test]
