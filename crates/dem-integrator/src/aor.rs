@@ -546,6 +546,7 @@ fn header_columns(
 /// [`AorError::Parse`] at the line and column of a missing header column, a missing or
 /// unreadable field, a non-finite value or a radius that is not positive.
 pub fn parse_engine_csv(text: &str, path: &str) -> Result<Vec<SphereAt>, AorError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l));
     let Some((header_line, header)) = lines.by_ref().find(|(_, l)| !l.trim().is_empty()) else {
         return Err(parse_error(path, 1, 1, "empty file: expected the header x,y,z,r,...".into()));
@@ -573,6 +574,7 @@ pub fn parse_engine_csv(text: &str, path: &str) -> Result<Vec<SphereAt>, AorErro
 /// or non-finite value, a radius that is not positive, or a row count that differs from the
 /// dump's `NUMBER OF ATOMS`.
 pub fn parse_positions(text: &str, path: &str) -> Result<Vec<SphereAt>, AorError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.lines().collect();
     let Some(atoms) = lines.iter().position(|l| l.starts_with("ITEM: ATOMS")) else {
         let mut spheres = Vec::new();
@@ -957,6 +959,19 @@ mod tests {
         }
         assert_eq!(numpy_sum(&[]), 0.0);
         assert_eq!(numpy_sample_sd(&[1.0]), None);
+    }
+
+    /// A byte-order mark before the header (a CSV saved by Excel) is not part of the column `x`.
+    #[test]
+    fn a_byte_order_mark_before_a_header_is_skipped() -> Result<(), AorError> {
+        let plain = "x,y,z,r\n0.0,0.0,0.01,0.002\n";
+        let marked = format!("\u{feff}{plain}");
+        let (a, b) = (parse_engine_csv(plain, "a.csv")?, parse_engine_csv(&marked, "b.csv")?);
+        assert_eq!(a.len(), 1);
+        assert_eq!(a, b);
+        let dump = "\u{feff}0.0 0.0 0.01 0.002\n";
+        assert_eq!(parse_positions(dump, "c.txt")?.len(), 1);
+        Ok(())
     }
 
     #[test]
