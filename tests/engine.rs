@@ -1003,7 +1003,7 @@ fn results_change_only_with_the_engine_revision() {
     // the new fingerprint here.
     assert_eq!(
         fingerprint(None, "hscm"),
-        (8, 4549, 3_117_975_792_781_718_272),
+        (9, 4549, 3_117_975_792_781_718_272),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -1017,7 +1017,7 @@ fn mixed_body_results_change_only_with_the_engine_revision() {
     // revision 4 2862170168020961086).
     assert_eq!(
         fingerprint_of("fingerprint-mixed.scenario.ron", 0.8, None, "mixed"),
-        (8, 66_120, 2_644_250_985_227_579_334),
+        (9, 66_120, 2_644_250_985_227_579_334),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -1029,7 +1029,7 @@ fn hertz_mindlin_results_change_only_with_the_engine_revision() {
     // the HSCM path, so they need a fingerprint of their own.
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
-        (8, 17_276, 13_027_634_254_560_249_618),
+        (9, 17_276, 13_027_634_254_560_249_618),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -1051,7 +1051,20 @@ fn epsd2_results_change_only_with_the_engine_revision() {
     // LIGGGHTS' epsd2 with Hertz–Mindlin (the LIGGGHTS decks' law since revision 8).
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd2)), "epsd2"),
-        (8, 17_276, 6_693_510_515_574_670_574),
+        (9, 17_276, 6_693_510_515_574_670_574),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}
+
+#[test]
+fn sphere_results_change_only_with_the_engine_revision() {
+    // 300 single spheres through the funnel (Hertz–Mindlin, epsd), for 0.3 s: a plain sphere takes
+    // the body pass's path without rotation, which no clump takes. Added at revision 9, which made
+    // a one-sphere clump's mass properties exact (revision 8 gave 7752 steps, hash
+    // 3211087388827496555: each sphere rotated as a clump about a centroid 1e-20 m off).
+    assert_eq!(
+        fingerprint_of("fingerprint-spheres.scenario.ron", 0.3, None, "spheres"),
+        (9, 7752, 15_992_613_571_362_034_587),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }

@@ -11,7 +11,7 @@ use dem_geometry::primitives::{BoxMode, BoxWall, ConeFrustum, Cylinder, Disc, Pl
 use dem_geometry::rig::{ReposeRig, RigPart};
 use dem_geometry::shapes::{self, StrawModel};
 use dem_geometry::{Clump, GeometryError, Sphere, Wall, WallContact};
-use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -151,6 +151,28 @@ fn collinear_triple_overlap_matches_the_exact_axisymmetric_reference_in_any_orie
     let local = Matrix3::from_diagonal(&Vector3::new(qxx, qxx, qzz));
     let expected = rotation.matrix() * local * rotation.matrix().transpose();
     assert!((m.second_moments - expected).norm() < 1e-8 * expected.norm());
+}
+
+/// A one-sphere clump is a plain sphere, exactly: centroid at its centre, principal frame the
+/// identity, three equal moments. The engine takes such a template as a sphere that need not
+/// rotate (`ParticleTemplate::is_single_sphere`); the integrated centroid, 1e-20 m off, made every
+/// `Sphere` template a rotating clump until engine revision 9.
+#[test]
+fn a_one_sphere_clump_has_exact_mass_properties() {
+    use dem_integrator::template::ParticleTemplate;
+    let (r, rho) = (2.5e-3, 2500.0);
+    let centre = sphere(0.01, -0.02, 0.03, r);
+    let clump = Clump::new(vec![centre], rho).unwrap();
+    let mp = &clump.mass_properties;
+    assert_eq!(mp.centre_of_mass, centre.centre);
+    assert_eq!(mp.principal_axes, UnitQuaternion::identity());
+    let m = rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    assert!(relative(mp.mass, m) < 1e-15);
+    assert!(mp.principal_moments.x == mp.principal_moments.y);
+    assert!(mp.principal_moments.y == mp.principal_moments.z);
+    assert!(relative(mp.principal_moments.x, 0.4 * m * r * r) < 1e-15);
+    let template = ParticleTemplate::from_clump("ball", &clump, 0).unwrap();
+    assert!(template.is_single_sphere());
 }
 
 #[test]
