@@ -103,9 +103,9 @@ fn a_run_off_a_terminal_logs_progress_lines_and_prints_a_summary() {
     assert_eq!(plan["cost"]["spheres"].as_f64(), Some(40.0));
     let minutes = &plan["estimate"]["minutes_at_most"];
     let (low, high) = (minutes[0].as_f64().expect("low"), minutes[1].as_f64().expect("high"));
-    // 40 spheres × max_steps at 150–450 ns over 1.7 effective threads.
-    let expected = 40.0 * max_steps as f64 * 150e-9 / 60.0 / 1.7;
+    // 40 spheres × max_steps at 80–450 ns over 1.7 effective threads.
+    let expected = 40.0 * max_steps as f64 * 80e-9 / 60.0 / 1.7;
     assert!((low - expected).abs() < 1e-9 * expected.max(1.0), "{low} against {expected}");
-    assert!((high / low - 3.0).abs() < 1e-9, "{high} / {low}");
+    assert!((high / low - 450.0 / 80.0).abs() < 1e-9, "{high} / {low}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -23,12 +23,13 @@ use dem_integrator::scenario::{LoadedScenario, RunOptions, run_scenario};
 use crate::progress::Meter;
 
 /// Wall time of one sphere for one step on one core of this project's 2-core host, counted as
-/// steps run × spheres at the end, over the shipped funnel pours at engine revision 8 (sessions
-/// 21–22): the quick calibration 154 ns, the LIGGGHTS funnel deck's 4000 spheres 173–194 ns, the
-/// diagnosis self-test's tiny piles 427 ns, the default calibration's straws and films 417 ns.
-/// Small piles pay the funnel mesh and the per-step passes; clumps pay their bodies. (The
-/// throughput deck of E15, 21 000 spheres in a box, runs at 56 ns: a pour is not that deck.)
-const NS_PER_SPHERE_STEP: (f64, f64) = (150.0, 450.0);
+/// steps run × spheres at the end, over the shipped funnel pours: the default calibration's straws
+/// and films 87 ns (session 23, after the rolling lever's lanes were inlined), the quick
+/// calibration 154 ns, the LIGGGHTS funnel deck's 4000 spheres 173–194 ns, the diagnosis
+/// self-test's tiny piles 427 ns (sessions 21–22, engine revision 8, two piles at a time). Small
+/// piles pay the funnel mesh and the per-step passes. (The throughput deck of E15, 21 000 spheres
+/// in a box, runs at 56 ns: a pour is not that deck.)
+const NS_PER_SPHERE_STEP: (f64, f64) = (80.0, 450.0);
 /// The speed-up of each thread beyond the first (E16: ≥ 1.7× from one thread to two).
 const EXTRA_THREAD_GAIN: f64 = 0.7;
 
