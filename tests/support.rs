@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+pub mod mutation;
+
 /// The repository's top-level directory.
 pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().map(PathBuf::from).unwrap_or_default()

@@ -139,6 +139,27 @@ pub struct MeasurementConfig {
     pub band: (f64, f64),
 }
 
+impl MeasurementConfig {
+    /// Refuses a measurement that cannot be made, naming the field (`measurement.…`) so that
+    /// `ron_file::load_checked` locates it; shared by the calibration and diagnosis configs.
+    pub fn check(&self) -> Result<()> {
+        if self.azimuths == 0 {
+            bail!("field `measurement.azimuths`: needs at least 1 silhouette azimuth, got 0");
+        }
+        if self.image_width_px < 64 {
+            bail!(
+                "field `measurement.image_width_px`: needs ≥ 64 pixels, got {}",
+                self.image_width_px
+            );
+        }
+        let (low, high) = self.band;
+        if !(0.0 <= low && low < high && high <= 1.0) {
+            bail!("field `measurement.band`: needs 0 ≤ low < high ≤ 1, got ({low}, {high})");
+        }
+        Ok(())
+    }
+}
+
 /// The simulation size of one profile.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -233,23 +254,7 @@ impl CalibrationConfig {
         if !(t.sd_deg.is_finite() && t.sd_deg >= 0.0) {
             bail!("field `target.sd_deg`: needs a finite value ≥ 0, got {}", t.sd_deg);
         }
-        let m = &self.measurement;
-        if m.azimuths == 0 {
-            bail!("field `measurement.azimuths`: needs at least 1 silhouette azimuth, got 0");
-        }
-        if m.image_width_px < 64 {
-            bail!(
-                "field `measurement.image_width_px`: needs ≥ 64 pixels, got {}",
-                m.image_width_px
-            );
-        }
-        if !(0.0 <= m.band.0 && m.band.0 < m.band.1 && m.band.1 <= 1.0) {
-            bail!(
-                "field `measurement.band`: needs 0 ≤ low < high ≤ 1, got ({}, {})",
-                m.band.0,
-                m.band.1
-            );
-        }
+        self.measurement.check()?;
         for (name, p) in &self.profiles {
             if p.repeats == 0 {
                 bail!("field `profiles.{name}.repeats`: simulations per design point must be ≥ 1");

@@ -340,16 +340,7 @@ impl DiagnoseConfig {
                 }
             }
         }
-        let m = &self.measurement;
-        if m.azimuths == 0 {
-            bail!("field `measurement.azimuths`: needs at least 1 silhouette azimuth, got 0");
-        }
-        if m.image_width_px < 64 {
-            bail!(
-                "field `measurement.image_width_px`: needs ≥ 64 pixels, got {}",
-                m.image_width_px
-            );
-        }
+        self.measurement.check()?;
         let u = &self.expected_uncertainty;
         if u.repeats == 0 {
             bail!("field `expected_uncertainty.repeats`: a new test needs at least 1 repeat");
