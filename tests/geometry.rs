@@ -544,6 +544,39 @@ proptest! {
         }
     }
 
+    /// A mesh's part list made at a larger reach, from a centre up to the reach's excess away,
+    /// gives exactly the contacts of a whole-mesh search, in the same order (the engine's wall
+    /// lists between rebuilds rely on it: same bits). Centres near a random point of the rig
+    /// mesh (creases, rims) and of a fine flat mesh (hundreds of triangles in reach).
+    #[test]
+    fn part_lists_give_the_whole_search_contacts(
+        pick in 0.0f64..1.0, u in 0.0f64..1.0, v in 0.0f64..1.0, off in point_strategy(1.0),
+        reach in 0.0005f64..0.01, excess in 0.0f64..0.004, dir in point_strategy(1.0),
+    ) {
+        let rig = ReposeRig::default().to_mesh(40).unwrap();
+        let square = fine_square();
+        for mesh in [&rig, &square] {
+            let triangles: Vec<[Point3<f64>; 3]> = mesh.triangles().collect();
+            let [a, b, c] = triangles[((pick * triangles.len() as f64) as usize).min(triangles.len() - 1)];
+            let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
+            let on_surface = a + (b - a) * u + (c - a) * v;
+            let built = on_surface + off.coords * reach;
+            let step = dir.coords.try_normalize(1e-9).unwrap_or(Vector3::x()) * excess;
+            let now = built + step;
+            let mut parts = Vec::new();
+            mesh.parts_within(&built, reach + excess * (1.0 + 1e-9), &mut parts);
+            let mut listed = Vec::new();
+            let mut whole = Vec::new();
+            mesh.contacts_among(&parts, &now, reach, &mut listed);
+            mesh.contacts_within(&now, reach, &mut whole);
+            prop_assert_eq!(&listed, &whole);
+            // A mesh has a contact exactly when it lists a part within the reach.
+            let mut near = Vec::new();
+            mesh.parts_within(&now, reach, &mut near);
+            prop_assert_eq!(whole.is_empty(), near.is_empty());
+        }
+    }
+
     /// A tessellated tube, cone and disc agree with the analytic walls to within the chord
     /// sagitta R (1 − cos(π/n)).
     #[test]

@@ -10,6 +10,7 @@ mod executor;
 mod loader_fuzz;
 mod markdown;
 mod plots;
+mod pour_speed;
 mod progress;
 mod ron_file;
 mod rsm_figures;

@@ -552,10 +552,17 @@ fn box_distance_squared(p: &Point3<f64>, min: &Point3<f64>, max: &Point3<f64>) -
     d2
 }
 
-impl Wall for TriangleMesh {
-    fn contacts_within(&self, centre: &Point3<f64>, reach: f64, out: &mut Vec<WallContact>) {
-        let start = out.len();
-        let faces = self.triangles.len() as u32;
+impl TriangleMesh {
+    /// Calls `visit` with every triangle in a leaf of the tree whose box lies within `reach` of
+    /// `centre`, in the tree's depth-first order (the order does not depend on `reach`, so a
+    /// smaller reach visits a subsequence of a larger one's triangles).
+    #[inline(always)]
+    fn for_each_triangle_near(
+        &self,
+        centre: &Point3<f64>,
+        reach: f64,
+        mut visit: impl FnMut(usize),
+    ) {
         let reach2 = reach * reach;
         let mut stack = [0u32; MAX_DEPTH];
         let mut top = 1usize;
@@ -574,39 +581,67 @@ impl Wall for TriangleMesh {
                 continue;
             }
             for &t in &self.order[node.first as usize..(node.first + node.count) as usize] {
-                let t = t as usize;
-                let [a, b, c] = self.triangles[t].map(|i| self.vertices[i as usize]);
-                // Cheap exact rejection: farther from the triangle's plane than the reach.
-                if (centre - a).dot(&self.normals[t]).abs() > reach {
-                    continue;
-                }
-                let (point, region) = closest_point_on_triangle(centre, &a, &b, &c);
-                let d = centre - point;
-                let distance2 = d.norm_squared();
-                if distance2 > reach2 {
-                    continue;
-                }
-                let feature = self.feature_of(t, region);
-                if feature >= faces {
-                    // Edges and vertices: drop those outside their region at once, and keep one
-                    // contact per feature (faces are visited once each).
-                    if self.outside_voronoi_region(feature, centre, &point)
-                        || out[start..].iter().any(|o| o.feature == feature)
-                    {
-                        continue;
-                    }
-                }
-                let distance = distance2.sqrt();
-                let normal = if distance > 1e-300 {
-                    Unit::new_unchecked(d / distance)
-                } else {
-                    self.normals[t]
-                };
-                out.push(WallContact { point, normal, distance, feature });
+                visit(t as usize);
             }
         }
-        // Near ties: an edge or vertex contact repeating a face (or edge) contact containing it.
-        // Face contacts are never dropped, so deciding on the list as it is compacted is safe.
+    }
+
+    /// The closest point of triangle `t` to `centre` and its region, if within `reach`.
+    #[inline(always)]
+    fn triangle_within(
+        &self,
+        t: usize,
+        centre: &Point3<f64>,
+        reach: f64,
+    ) -> Option<(Point3<f64>, TriangleRegion, f64)> {
+        let [a, b, c] = self.triangles[t].map(|i| self.vertices[i as usize]);
+        // Cheap exact rejection: farther from the triangle's plane than the reach.
+        if (centre - a).dot(&self.normals[t]).abs() > reach {
+            return None;
+        }
+        let (point, region) = closest_point_on_triangle(centre, &a, &b, &c);
+        let distance2 = (centre - point).norm_squared();
+        (distance2 <= reach * reach).then_some((point, region, distance2))
+    }
+
+    /// Pushes the contact of triangle `t` with `centre`, if within `reach` and not one to drop at
+    /// once (an edge or vertex outside its region, or a feature `out[start..]` already holds).
+    #[inline(always)]
+    fn push_contact_of_triangle(
+        &self,
+        t: usize,
+        centre: &Point3<f64>,
+        reach: f64,
+        start: usize,
+        out: &mut Vec<WallContact>,
+    ) {
+        let Some((point, region, distance2)) = self.triangle_within(t, centre, reach) else {
+            return;
+        };
+        let feature = self.feature_of(t, region);
+        if feature >= self.triangles.len() as u32 {
+            // Edges and vertices: drop those outside their region at once, and keep one
+            // contact per feature (faces are visited once each).
+            if self.outside_voronoi_region(feature, centre, &point)
+                || out[start..].iter().any(|o| o.feature == feature)
+            {
+                return;
+            }
+        }
+        let distance = distance2.sqrt();
+        let normal = if distance > 1e-300 {
+            Unit::new_unchecked((centre - point) / distance)
+        } else {
+            self.normals[t]
+        };
+        out.push(WallContact { point, normal, distance, feature });
+    }
+
+    /// Settles near ties among the contacts `out[start..]`: drops an edge or vertex contact
+    /// repeating a face (or edge) contact containing it. Face contacts are never dropped, so
+    /// deciding on the list as it is compacted is safe.
+    fn drop_near_ties(&self, start: usize, out: &mut Vec<WallContact>) {
+        let faces = self.triangles.len() as u32;
         let mut write = start;
         for read in start..out.len() {
             let contact = out[read];
@@ -619,6 +654,42 @@ impl Wall for TriangleMesh {
             }
         }
         out.truncate(write);
+    }
+}
+
+impl Wall for TriangleMesh {
+    fn contacts_within(&self, centre: &Point3<f64>, reach: f64, out: &mut Vec<WallContact>) {
+        let start = out.len();
+        self.for_each_triangle_near(centre, reach, |t| {
+            self.push_contact_of_triangle(t, centre, reach, start, out)
+        });
+        self.drop_near_ties(start, out);
+    }
+
+    fn has_parts(&self) -> bool {
+        true
+    }
+
+    fn parts_within(&self, centre: &Point3<f64>, reach: f64, out: &mut Vec<u32>) {
+        self.for_each_triangle_near(centre, reach, |t| {
+            if self.triangle_within(t, centre, reach).is_some() {
+                out.push(t as u32);
+            }
+        });
+    }
+
+    fn contacts_among(
+        &self,
+        parts: &[u32],
+        centre: &Point3<f64>,
+        reach: f64,
+        out: &mut Vec<WallContact>,
+    ) {
+        let start = out.len();
+        for &t in parts {
+            self.push_contact_of_triangle(t as usize, centre, reach, start, out);
+        }
+        self.drop_near_ties(start, out);
     }
 
     fn aabb(&self) -> Aabb {

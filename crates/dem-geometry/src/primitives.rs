@@ -605,6 +605,29 @@ impl Wall for AnyWall {
         }
     }
 
+    fn has_parts(&self) -> bool {
+        matches!(self, AnyWall::Mesh(_))
+    }
+
+    fn parts_within(&self, centre: &Point3<f64>, reach: f64, out: &mut Vec<u32>) {
+        if let AnyWall::Mesh(w) = self {
+            w.parts_within(centre, reach, out);
+        }
+    }
+
+    fn contacts_among(
+        &self,
+        parts: &[u32],
+        centre: &Point3<f64>,
+        reach: f64,
+        out: &mut Vec<WallContact>,
+    ) {
+        match self {
+            AnyWall::Mesh(w) => w.contacts_among(parts, centre, reach, out),
+            _ => self.contacts_within(centre, reach, out),
+        }
+    }
+
     fn surface(&self, segments: usize) -> Option<TriangleMesh> {
         self.to_mesh(segments).ok()
     }

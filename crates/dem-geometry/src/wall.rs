@@ -35,6 +35,35 @@ pub trait Wall: Send + Sync + std::fmt::Debug {
     /// into `out` and allocate nothing else; `out` is not cleared.
     fn contacts_within(&self, centre: &Point3<f64>, reach: f64, out: &mut Vec<WallContact>);
 
+    /// Whether the wall is made of parts that [`Wall::parts_within`] lists (the triangles of a
+    /// mesh), so that an engine can keep, per sphere and between two neighbour rebuilds, the few
+    /// parts worth testing instead of searching the whole wall every step. Default: no.
+    fn has_parts(&self) -> bool {
+        false
+    }
+
+    /// Pushes into `out` the parts (indices, in a fixed order that does not depend on `reach`)
+    /// with a point within `reach` of `centre`. A wall without parts pushes nothing (default).
+    fn parts_within(&self, centre: &Point3<f64>, reach: f64, out: &mut Vec<u32>) {
+        let _ = (centre, reach, out);
+    }
+
+    /// The contacts [`Wall::contacts_within`] finds, tested only on `parts`: the same contacts,
+    /// in the same order, whenever `parts` holds every part within `reach` of `centre` in the
+    /// order [`Wall::parts_within`] lists them (any list it made with a reach at least this one
+    /// plus the distance the centre moved since). A wall without parts ignores `parts` and
+    /// searches itself whole (default).
+    fn contacts_among(
+        &self,
+        parts: &[u32],
+        centre: &Point3<f64>,
+        reach: f64,
+        out: &mut Vec<WallContact>,
+    ) {
+        let _ = parts;
+        self.contacts_within(centre, reach, out);
+    }
+
     /// A box enclosing the wall, for the broad phase (infinite for an unbounded plane).
     fn aabb(&self) -> Aabb;
 

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::EngineError;
 use crate::history_codec;
 use crate::neighbour::Incidence;
+use crate::wall_parts::find_wall_candidates;
 use crate::world::{
     BodyDynamics, BodyLoad, BodyStatic, SphereKin, SphereStatic, WallEntry, World, chunk_bounds,
 };
@@ -307,6 +308,9 @@ where
         self.histories = histories;
         self.clear_j_sides();
         self.wall_entries = self.group_wall_entries(wall_entries);
+        // Derived lists, made again with one skin more reach (see `crate::wall_parts`).
+        let margin = 2.0 * self.config.skin + self.max_range;
+        self.wall_parts = find_wall_candidates(&self.walls, &self.pose, margin).1;
         Ok(())
     }
 }

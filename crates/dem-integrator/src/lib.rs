@@ -87,6 +87,7 @@ pub mod reference_law;
 pub mod rotation;
 pub mod scenario;
 pub mod template;
+mod wall_parts;
 pub mod world;
 
 pub use template::{ParticleTemplate, TemplateSphere};

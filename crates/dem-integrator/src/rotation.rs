@@ -64,9 +64,28 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
     (sin, cos)
 }
 
+/// `q ← q · r` for the rotation `r = (cos, sin eₖ)` about body axis `k = axis`: the Hamilton
+/// product with `r`'s two zero components left out. Each component is the same sum of the same
+/// rounded products, in the same order, as nalgebra's full product (whose other terms are
+/// multiplications by zero, which IEEE arithmetic may not drop), so the result has the same bits
+/// (the test `turning_about_an_axis_matches_the_full_product`); it halves the multiplications.
+#[inline(always)]
+fn turn_about_body_axis(q: &mut Quaternion<f64>, axis: usize, sin: f64, cos: f64) {
+    let [x, y, z, w] = [q.coords[0], q.coords[1], q.coords[2], q.coords[3]];
+    let (w2, x2, y2, z2) = match axis {
+        0 => (w * cos - x * sin, w * sin + x * cos, y * cos + z * sin, -(y * sin) + z * cos),
+        1 => (w * cos - y * sin, x * cos - z * sin, w * sin + y * cos, x * sin + z * cos),
+        _ => (w * cos - z * sin, x * cos + y * sin, -(x * sin) + y * cos, w * sin + z * cos),
+    };
+    q.coords[0] = x2;
+    q.coords[1] = y2;
+    q.coords[2] = z2;
+    q.coords[3] = w2;
+}
+
 /// The exact flow of one axis term of the free rotor for time `h`. The orientation is left
 /// unnormalised; [`free_rotation`] normalises it once after its five sub-rotations.
-#[inline]
+#[inline(always)]
 fn axis_flow(
     orientation: &mut Quaternion<f64>,
     body_momentum: &mut Vector3<f64>,
@@ -85,10 +104,8 @@ fn axis_flow(
     } else {
         (half.sin_cos(), angle.sin_cos())
     };
-    let mut imaginary = Vector3::zeros();
-    imaginary[axis] = sin;
     // Body-frame rotation: q ← q · r (the body turns about its own axis).
-    *orientation *= Quaternion::from_parts(cos, imaginary);
+    turn_about_body_axis(orientation, axis, sin, cos);
     // The body-frame momentum turns the opposite way: π ← r⁻¹ π.
     let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
     let (pa, pb) = (body_momentum[a], body_momentum[b]);
@@ -167,6 +184,33 @@ mod tests {
             free_rotation(&mut q, &l, &inv, 1.0);
             let expected = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle);
             assert!(q.angle_to(&expected) < 1e-14, "angle {angle}: {}", q.angle_to(&expected));
+        }
+    }
+
+    #[test]
+    fn turning_about_an_axis_matches_the_full_product() {
+        // Bit for bit against nalgebra's Hamilton product, on random quaternions and angles.
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..20_000 {
+            let q = Quaternion::new(next(), next(), next(), next());
+            let half = 0.2 * next();
+            let (sin, cos) = half.sin_cos();
+            for axis in 0..3 {
+                let mut imaginary = Vector3::zeros();
+                imaginary[axis] = sin;
+                let full = q * Quaternion::from_parts(cos, imaginary);
+                let mut short = q;
+                turn_about_body_axis(&mut short, axis, sin, cos);
+                for k in 0..4 {
+                    assert_eq!(short.coords[k].to_bits(), full.coords[k].to_bits(), "{q:?} {axis}");
+                }
+            }
         }
     }
 

@@ -4,7 +4,7 @@ use dem_contact::{
     BodyPair, BodyPairs, ContactForce, ContactLaw, Kinematics, KinematicsLanes, LANES, LaneArch,
     Lanes, Material, PairCoefficients, Vector3s,
 };
-use dem_geometry::{Aabb, Wall, WallContact};
+use dem_geometry::{Wall, WallContact};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -13,6 +13,7 @@ use crate::EngineError;
 use crate::neighbour::{self, GridSphere, Incidence, split_key};
 use crate::rotation::{angular_velocity as omega_from, free_rotation};
 use crate::template::ParticleTemplate;
+use crate::wall_parts::{WallParts, find_wall_candidates};
 
 /// Spheres per parallel task of the two per-body passes (the kicks, drift and summation): a task
 /// ends at the first body that starts at or after a multiple of this ([`World::body_task_bounds`]).
@@ -206,6 +207,8 @@ pub struct WorldWall {
     /// Displacement from the initial position (m).
     pub offset: Vector3<f64>,
     offset_at_build: Vector3<f64>,
+    /// Whether the shape is made of parts ([`Wall::has_parts`]) that spheres list at rebuilds.
+    pub(crate) has_parts: bool,
 }
 
 impl WorldWall {
@@ -382,6 +385,9 @@ pub struct World<L: ContactLaw> {
     pub(crate) motion: Vec<SphereMotion>,
     pub(crate) reference_positions: Vec<Vector3<f64>>,
     pub(crate) wall_masks: Vec<u64>,
+    /// Per sphere, the parts of mesh walls near it at the last rebuild (derived, not stored in
+    /// checkpoints; [`crate::wall_parts`]).
+    pub(crate) wall_parts: WallParts,
     pub(crate) keys: Vec<u64>,
     pub(crate) histories: Vec<L::History>,
     /// Per listed pair: whether it touched at the last evaluation. A pair that did not has a
@@ -650,6 +656,7 @@ impl<L: ContactLaw> World<L> {
             motion: Vec::new(),
             reference_positions: Vec::new(),
             wall_masks: Vec::new(),
+            wall_parts: WallParts::new(),
             keys: Vec::new(),
             histories: Vec::new(),
             active: Vec::new(),
@@ -712,6 +719,7 @@ impl<L: ContactLaw> World<L> {
         }
         self.walls.push(WorldWall {
             name,
+            has_parts: shape.has_parts(),
             shape,
             material,
             velocity,
@@ -812,6 +820,7 @@ impl<L: ContactLaw> World<L> {
             });
             self.reference_positions.push(world);
             self.wall_masks.push(0);
+            self.wall_parts.push_empty();
         }
         self.bodies.push(BodyStatic {
             id,
@@ -1071,6 +1080,7 @@ impl<L: ContactLaw> World<L> {
             i_start: &self.incidence.i_start,
             cross_slot: &self.incidence.cross_slot,
             masks: &self.wall_masks,
+            parts: &self.wall_parts,
             walls: &self.walls,
         };
         let inc = &self.incidence;
@@ -1143,30 +1153,8 @@ impl<L: ContactLaw> World<L> {
         self.keys = keys;
         self.incidence = Incidence::build(&self.keys, &self.chunk_sphere_bounds());
         self.clear_j_sides();
-        // Wall candidates: every wall with a feature within radius + margin.
-        let walls = &self.walls;
-        let boxes: Vec<Aabb> = walls.iter().map(|w| w.shape.aabb()).collect();
-        self.wall_masks.par_iter_mut().zip(self.pose.par_iter()).with_min_len(1024).for_each_init(
-            Vec::new,
-            |found, (mask, k)| {
-                *mask = 0;
-                let reach = k.radius + margin;
-                for (w, wall) in walls.iter().enumerate() {
-                    let p = k.position - wall.offset;
-                    let bx = &boxes[w];
-                    let outside =
-                        (0..3).any(|a| p[a] < bx.min[a] - reach || p[a] > bx.max[a] + reach);
-                    if outside {
-                        continue;
-                    }
-                    found.clear();
-                    wall.shape.contacts_within(&Point3::from(p), reach, found);
-                    if !found.is_empty() {
-                        *mask |= 1 << w;
-                    }
-                }
-            },
-        );
+        // Wall candidates: every wall, and every mesh triangle, within radius + margin.
+        (self.wall_masks, self.wall_parts) = find_wall_candidates(&self.walls, &self.pose, margin);
         for w in &mut self.walls {
             w.offset_at_build = w.offset;
         }
@@ -1256,6 +1244,7 @@ impl<L: ContactLaw> World<L> {
         let mut motion = Vec::with_capacity(n_spheres);
         let mut refs = Vec::with_capacity(n_spheres);
         let mut masks = Vec::with_capacity(n_spheres);
+        let mut old_spheres = Vec::with_capacity(n_spheres);
         for (new_body, &old_body) in order.iter().enumerate() {
             let b = &self.bodies[old_body as usize];
             let mut nb = *b;
@@ -1272,6 +1261,7 @@ impl<L: ContactLaw> World<L> {
                 motion.push(m);
                 refs.push(self.reference_positions[s]);
                 masks.push(self.wall_masks[s]);
+                old_spheres.push(s);
             }
             bodies.push(nb);
             dynamics.push(self.dynamics[old_body as usize]);
@@ -1319,6 +1309,7 @@ impl<L: ContactLaw> World<L> {
         self.motion = motion;
         self.reference_positions = refs;
         self.wall_masks = masks;
+        self.wall_parts = self.wall_parts.permuted(&old_spheres);
         self.keys = keys;
         self.histories = histories;
         self.chunks = chunk_bounds(&self.bodies, self.config.chunk_spheres);
@@ -1824,6 +1815,7 @@ struct ForceInputs<'a, L: ContactLaw> {
     /// Each pair's place in the compact j-side store ([`Incidence::cross_slot`]).
     cross_slot: &'a [u32],
     masks: &'a [u64],
+    parts: &'a WallParts,
     walls: &'a [WorldWall],
 }
 
@@ -2171,13 +2163,21 @@ fn wall_chunk_body<L: ContactLaw>(
         }
         let old_start = cursor;
         let (mut fs, mut ts) = sums[s - first];
+        let listed = inputs.parts.range(s);
+        let mut part_cursor = listed.start;
         while mask != 0 {
             let w = mask.trailing_zeros() as usize;
             mask &= mask - 1;
             let wall = &inputs.walls[w];
             found.clear();
             let centre = Point3::from(p.position - wall.offset);
-            wall.shape.contacts_within(&centre, p.radius + inputs.max_range, &mut found);
+            let reach = p.radius + inputs.max_range;
+            if wall.has_parts {
+                let parts = inputs.parts.parts_of_wall(&listed, &mut part_cursor, w as u16);
+                wall.shape.contacts_among(parts, &centre, reach, &mut found);
+            } else {
+                wall.shape.contacts_within(&centre, reach, &mut found);
+            }
             for contact in &found {
                 let mut history = old[old_start..]
                     .iter()

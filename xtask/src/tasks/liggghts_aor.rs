@@ -20,6 +20,10 @@
 //! differences, pass or fail at the issue's tolerances), `summary.json`, and `profile-<case>`
 //! (PNG and SVG: h(r) of every run). A run whose `aor.json` is already there is reused with
 //! `--reuse`.
+//!
+//! The report also gives each run's speed by phase (pour, until every body is inserted; settle,
+//! the rest): steps, wall time, steps and sphere-steps per second, and per case the ratio of
+//! the codes' median steps per second (`crate::pour_speed`; issue #32's side-by-side measure).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -33,6 +37,7 @@ use serde::{Deserialize, Serialize};
 use crate::calibration::simulate::{scenario_ron, write_scenario};
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
+use crate::pour_speed::{PhaseSpeed, PourSpeed, Timeline, liggghts_speed};
 
 /// Which of our rigs to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -148,6 +153,9 @@ struct Run {
     measurement: Option<AorMeasurement>,
     sim_time: Option<f64>,
     wall_s: Option<f64>,
+    /// Speed by phase (`None` for a recorded run).
+    #[serde(default)]
+    speed: Option<PourSpeed>,
     /// Where it ran, or `results.json` for a recorded one.
     source: String,
 }
@@ -327,7 +335,9 @@ fn run_ours(args: &Args, case: &DeckCase, seed: u64, settings: &AorSettings) -> 
     let options =
         RunOptions { threads: args.threads, out_dir: dir.clone(), ..RunOptions::default() };
     let mut next_report = 0.0;
+    let mut timeline = Timeline::start();
     let result = run_scenario(&loaded, &options, &mut |p| {
+        timeline.record(p);
         if p.time + 1e-9 >= next_report {
             next_report += 0.5;
             println!(
@@ -349,6 +359,7 @@ fn run_ours(args: &Args, case: &DeckCase, seed: u64, settings: &AorSettings) -> 
             measurement,
             sim_time: Some(result.time),
             wall_s: Some(result.wall_s),
+            speed: Some(timeline.speed()),
             source: dir.display().to_string(),
         },
     )
@@ -430,6 +441,7 @@ fn run_liggghts(
             measurement,
             sim_time,
             wall_s: Some(wall_s),
+            speed: liggghts_speed(&text),
             source: dir.display().to_string(),
         },
     )
@@ -452,6 +464,7 @@ fn recorded_runs(path: &Path, case: &DeckCase) -> Result<Vec<Run>> {
             measurement: None,
             sim_time: Some(r.sim_time),
             wall_s: None,
+            speed: None,
             source: format!("{} ({})", path.display(), r.key),
         })
         .collect())
@@ -468,6 +481,75 @@ fn spread(s: Option<aor::Spread>, scale: f64, digits: usize) -> String {
             Some(sd) => format!("{:.digits$} ± {:.digits$}", s.mean * scale, sd * scale),
             None => format!("{:.digits$}", s.mean * scale),
         },
+    }
+}
+
+/// The case's speed by phase, ours and LIGGGHTS's, with the ratio of the medians over seeds.
+fn speed_table(r: &CaseResult) -> String {
+    let timed: Vec<(&Run, PourSpeed)> =
+        r.ours.iter().chain(&r.reference).filter_map(|run| run.speed.map(|s| (run, s))).collect();
+    if timed.is_empty() {
+        return String::new();
+    }
+    let mut t =
+        Table::new(["run", "seed", "phase", "steps", "wall [s]", "steps/s", "sphere-steps/s"]);
+    let rate = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.0}"));
+    let phases = |s: &PourSpeed| [("pour", s.pour), ("settle", s.settle), ("whole", s.whole())];
+    for (run, speed) in &timed {
+        for (name, p) in phases(speed) {
+            t.row([
+                run.code.label().to_owned(),
+                run.seed.to_string(),
+                name.to_owned(),
+                p.steps.to_string(),
+                format!("{:.1}", p.wall_s),
+                rate(p.steps_per_s()),
+                format!("{:.3e}", p.sphere_steps_per_s().unwrap_or(f64::NAN)),
+            ]);
+        }
+    }
+    let mut md = format!("
+Speed by phase (one core each unless `--threads`/`--np` say otherwise; pour: until every body is inserted):
+
+{}", t.render());
+    let median_rate = |code: Code, pick: fn(&PourSpeed) -> PhaseSpeed| {
+        let rates: Vec<f64> = timed
+            .iter()
+            .filter(|(run, _)| run.code == code)
+            .filter_map(|(_, s)| pick(s).steps_per_s())
+            .collect();
+        median(&rates)
+    };
+    let picks: [(&str, fn(&PourSpeed) -> PhaseSpeed); 3] =
+        [("pour", |s| s.pour), ("settle", |s| s.settle), ("whole run", |s| s.whole())];
+    let ratios: Vec<String> = picks
+        .iter()
+        .filter_map(|(name, pick)| {
+            let ours = median_rate(Code::Ours, *pick)?;
+            let theirs = median_rate(Code::Liggghts, *pick)?;
+            Some(format!("{name} **{:.2}×**", ours / theirs))
+        })
+        .collect();
+    if !ratios.is_empty() {
+        md += &format!(
+            "
+Steps per second, ours ÷ LIGGGHTS (medians over seeds): {}.
+",
+            ratios.join(", ")
+        );
+    }
+    md
+}
+
+/// The median of `values` (`None` when empty).
+fn median(values: &[f64]) -> Option<f64> {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(v[n / 2]),
+        _ => Some(0.5 * (v[n / 2 - 1] + v[n / 2])),
     }
 }
 
@@ -561,6 +643,7 @@ fn write_outputs(args: &Args, results: &[CaseResult], reference_name: &str) -> R
                 verdict(cmp.pass),
             );
         }
+        md += &speed_table(r);
         let series: Vec<Series> = r
             .ours
             .iter()
