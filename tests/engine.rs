@@ -1070,6 +1070,39 @@ fn sphere_results_change_only_with_the_engine_revision() {
 }
 
 #[test]
+fn mesh_wall_results_change_only_with_the_engine_revision() {
+    // The LIGGGHTS deck's 4000 spheres through its STL funnel onto its STL plate, for 0.6 s
+    // (900 inserted, the stream on the plate): mesh walls' contacts, which the analytic rigs of
+    // the other fingerprints never search. Recorded at revision 9 by the build before the
+    // per-sphere triangle lists (session 24), which left it unchanged to the bit.
+    assert_eq!(
+        fingerprint_of("fingerprint-mesh.scenario.ron", 0.6, None, "mesh"),
+        (9, 60_000, 5_328_609_676_502_470_781),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}
+
+#[test]
+fn a_mesh_wall_pour_resumes_bit_for_bit() {
+    // The triangle lists are not in a checkpoint: a restart makes them again, with a skin more
+    // reach, at the restored positions. Stopped at 0.305 s on one thread (between two
+    // insertions, whose new bodies would force a rebuild at once) and resumed on two, the pour
+    // must end in the fingerprint's state.
+    let frozen =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fingerprint-mesh.scenario.ron");
+    let loaded = LoadedScenario::from_file(&frozen).unwrap();
+    let out = dem_verification::temp_dir("engine", "mesh-resume");
+    let stop = RunOptions { threads: 1, out_dir: out.clone(), resume: false, stop_at: Some(0.305) };
+    let stopped = run_scenario(&loaded, &stop, &mut |_| {}).unwrap_err();
+    assert!(stopped.to_string().contains("stopped at"), "{stopped}");
+    let resume = RunOptions { threads: 2, out_dir: out.clone(), resume: true, stop_at: None };
+    let result = run_scenario(&loaded, &resume, &mut |_| {}).unwrap();
+    let state = std::fs::read(out.join("final.csv")).unwrap();
+    assert_eq!((result.steps, fnv1a(&state)), (60_000, 5_328_609_676_502_470_781));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
 fn a_wall_of_a_material_the_world_was_not_built_for_is_refused() {
     // The world was built with wall material 1 ("steel") only: a wall of material 0 would meet
     // the particles through placeholder pair constants, so it is refused by name.

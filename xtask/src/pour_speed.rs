@@ -72,6 +72,11 @@ impl PourSpeed {
     pub fn whole(&self) -> PhaseSpeed {
         self.pour.plus(&self.settle)
     }
+
+    /// The pour, the settle and the whole run, with their names.
+    pub fn phases(&self) -> [(&'static str, PhaseSpeed); 3] {
+        [("pour", self.pour), ("settle", self.settle), ("whole run", self.whole())]
+    }
 }
 
 /// Our run's speed, built from its progress reports.

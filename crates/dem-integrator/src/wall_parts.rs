@@ -88,6 +88,14 @@ impl WallParts {
     }
 }
 
+/// One parallel task's spheres: masks, entry counts, and the entries' walls and parts.
+struct Piece {
+    masks: Vec<u64>,
+    counts: Vec<u32>,
+    wall_of: Vec<u16>,
+    parts: Vec<u32>,
+}
+
 /// Per sphere of `pose`, the walls with a point within its radius plus `margin` (bit `w` for
 /// wall `w`) and the parts within that reach of the walls with parts. Each wall is queried at
 /// the sphere's position less the wall's current offset.
@@ -97,7 +105,7 @@ pub(crate) fn find_wall_candidates(
     margin: f64,
 ) -> (Vec<u64>, WallParts) {
     let boxes: Vec<Aabb> = walls.iter().map(|w| w.shape.aabb()).collect();
-    let pieces: Vec<(Vec<u64>, Vec<u32>, Vec<u16>, Vec<u32>)> = pose
+    let pieces: Vec<Piece> = pose
         .par_chunks(SPHERES_PER_TASK)
         .map(|chunk| {
             let mut found: Vec<WallContact> = Vec::new();
@@ -132,12 +140,12 @@ pub(crate) fn find_wall_candidates(
                 masks.push(mask);
                 counts.push((parts.len() - before) as u32);
             }
-            (masks, counts, wall_of, parts)
+            Piece { masks, counts, wall_of, parts }
         })
         .collect();
     let mut masks = Vec::with_capacity(pose.len());
     let mut lists = WallParts::new();
-    for (m, counts, wall_of, parts) in pieces {
+    for Piece { masks: m, counts, wall_of, parts } in pieces {
         masks.extend(m);
         let mut at = lists.part.len() as u32;
         for c in counts {

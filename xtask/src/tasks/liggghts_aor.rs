@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 use crate::calibration::simulate::{scenario_ron, write_scenario};
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
-use crate::pour_speed::{PhaseSpeed, PourSpeed, Timeline, liggghts_speed};
+use crate::pour_speed::{PourSpeed, Timeline, liggghts_speed};
 
 /// Which of our rigs to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -494,9 +494,8 @@ fn speed_table(r: &CaseResult) -> String {
     let mut t =
         Table::new(["run", "seed", "phase", "steps", "wall [s]", "steps/s", "sphere-steps/s"]);
     let rate = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.0}"));
-    let phases = |s: &PourSpeed| [("pour", s.pour), ("settle", s.settle), ("whole", s.whole())];
     for (run, speed) in &timed {
-        for (name, p) in phases(speed) {
+        for (name, p) in speed.phases() {
             t.row([
                 run.code.label().to_owned(),
                 run.seed.to_string(),
@@ -512,21 +511,21 @@ fn speed_table(r: &CaseResult) -> String {
 Speed by phase (one core each unless `--threads`/`--np` say otherwise; pour: until every body is inserted):
 
 {}", t.render());
-    let median_rate = |code: Code, pick: fn(&PourSpeed) -> PhaseSpeed| {
+    let median_rate = |code: Code, phase: usize| {
         let rates: Vec<f64> = timed
             .iter()
             .filter(|(run, _)| run.code == code)
-            .filter_map(|(_, s)| pick(s).steps_per_s())
+            .filter_map(|(_, s)| s.phases()[phase].1.steps_per_s())
             .collect();
         median(&rates)
     };
-    let picks: [(&str, fn(&PourSpeed) -> PhaseSpeed); 3] =
-        [("pour", |s| s.pour), ("settle", |s| s.settle), ("whole run", |s| s.whole())];
-    let ratios: Vec<String> = picks
+    let ratios: Vec<String> = PourSpeed::default()
+        .phases()
         .iter()
-        .filter_map(|(name, pick)| {
-            let ours = median_rate(Code::Ours, *pick)?;
-            let theirs = median_rate(Code::Liggghts, *pick)?;
+        .enumerate()
+        .filter_map(|(k, (name, _))| {
+            let ours = median_rate(Code::Ours, k)?;
+            let theirs = median_rate(Code::Liggghts, k)?;
             Some(format!("{name} **{:.2}×**", ours / theirs))
         })
         .collect();
