@@ -30,7 +30,10 @@
 //!
 //! A binary AABB tree over the triangles (median split on the longest axis of the centroids, ≤ 4
 //! triangles per leaf), traversed with a fixed-size stack: a query allocates nothing and visits
-//! O(log F) nodes plus the triangles near the sphere.
+//! O(log F) nodes plus the triangles near the sphere. An engine that keeps, per sphere, the
+//! triangles near it between neighbour rebuilds ([`Wall::parts_within`], in the tree's order)
+//! tests only those ([`Wall::contacts_among`]): the same contacts in the same order, with each
+//! triangle's corners and normal read from one record.
 //!
 //! # Degenerate triangles
 //!
@@ -102,6 +105,13 @@ pub fn closest_point_on_triangle(
     (a + ab * v + ac * w, TriangleRegion::Face)
 }
 
+/// A triangle's corners and unit normal (the same numbers as `vertices` and `normals` hold).
+#[derive(Clone, Copy, Debug)]
+struct FaceRecord {
+    corners: [Point3<f64>; 3],
+    normal: Unit<Vector3<f64>>,
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Node {
     min: Point3<f64>,
@@ -122,6 +132,10 @@ pub struct TriangleMesh {
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[u32; 3]>,
     normals: Vec<Unit<Vector3<f64>>>,
+    /// Each triangle's corners and unit normal in one record, so that a query reads one place
+    /// per triangle instead of following three vertex indices (the per-sphere triangle lists
+    /// of the engine test a few triangles each, and waited on those loads).
+    faces: Vec<FaceRecord>,
     /// Edge ids of each triangle's edges (k → k+1).
     triangle_edges: Vec<[u32; 3]>,
     /// The two end vertices of each edge.
@@ -182,12 +196,17 @@ impl TriangleMesh {
                 "no valid triangle ({skipped} degenerate skipped)"
             )));
         }
-        let normals = kept
+        let normals: Vec<Unit<Vector3<f64>>> = kept
             .iter()
             .map(|t| {
                 let [a, b, c] = t.map(|i| vertices[i as usize]);
                 Unit::new_normalize((b - a).cross(&(c - a)))
             })
+            .collect();
+        let faces = kept
+            .iter()
+            .zip(&normals)
+            .map(|(t, &normal)| FaceRecord { corners: t.map(|i| vertices[i as usize]), normal })
             .collect();
         let mut edge_ids: HashMap<(u32, u32), u32> = HashMap::new();
         let mut edge_vertices = Vec::new();
@@ -259,6 +278,7 @@ impl TriangleMesh {
             vertices,
             triangles: kept,
             normals,
+            faces,
             triangle_edges,
             edge_vertices,
             edge_faces,
@@ -594,9 +614,9 @@ impl TriangleMesh {
         centre: &Point3<f64>,
         reach: f64,
     ) -> Option<(Point3<f64>, TriangleRegion, f64)> {
-        let [a, b, c] = self.triangles[t].map(|i| self.vertices[i as usize]);
+        let FaceRecord { corners: [a, b, c], normal } = self.faces[t];
         // Cheap exact rejection: farther from the triangle's plane than the reach.
-        if (centre - a).dot(&self.normals[t]).abs() > reach {
+        if (centre - a).dot(&normal).abs() > reach {
             return None;
         }
         let (point, region) = closest_point_on_triangle(centre, &a, &b, &c);
