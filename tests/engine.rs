@@ -1003,7 +1003,7 @@ fn results_change_only_with_the_engine_revision() {
     // the new fingerprint here.
     assert_eq!(
         fingerprint(None, "hscm"),
-        (8, 4549, 3_117_975_792_781_718_272),
+        (9, 4549, 3_117_975_792_781_718_272),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -1017,7 +1017,7 @@ fn mixed_body_results_change_only_with_the_engine_revision() {
     // revision 4 2862170168020961086).
     assert_eq!(
         fingerprint_of("fingerprint-mixed.scenario.ron", 0.8, None, "mixed"),
-        (8, 66_120, 2_644_250_985_227_579_334),
+        (9, 66_120, 2_644_250_985_227_579_334),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -1029,7 +1029,7 @@ fn hertz_mindlin_results_change_only_with_the_engine_revision() {
     // the HSCM path, so they need a fingerprint of their own.
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd)), "hm"),
-        (8, 17_276, 13_027_634_254_560_249_618),
+        (9, 17_276, 13_027_634_254_560_249_618),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
 }
@@ -1051,9 +1051,55 @@ fn epsd2_results_change_only_with_the_engine_revision() {
     // LIGGGHTS' epsd2 with Hertz–Mindlin (the LIGGGHTS decks' law since revision 8).
     assert_eq!(
         fingerprint(Some(LawSpec::new("hertz-mindlin").with_rolling(RollingSpec::Epsd2)), "epsd2"),
-        (8, 17_276, 6_693_510_515_574_670_574),
+        (9, 17_276, 6_693_510_515_574_670_574),
         "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
     );
+}
+
+#[test]
+fn sphere_results_change_only_with_the_engine_revision() {
+    // 300 single spheres through the funnel (Hertz–Mindlin, epsd), for 0.3 s: a plain sphere takes
+    // the body pass's path without rotation, which no clump takes. Added at revision 9, which made
+    // a one-sphere clump's mass properties exact (revision 8 gave 7752 steps, hash
+    // 3211087388827496555: each sphere rotated as a clump about a centroid 1e-20 m off).
+    assert_eq!(
+        fingerprint_of("fingerprint-spheres.scenario.ron", 0.3, None, "spheres"),
+        (9, 7752, 15_992_613_571_362_034_587),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}
+
+#[test]
+fn mesh_wall_results_change_only_with_the_engine_revision() {
+    // The LIGGGHTS deck's 4000 spheres through its STL funnel onto its STL plate, for 0.6 s
+    // (900 inserted, the stream on the plate): mesh walls' contacts, which the analytic rigs of
+    // the other fingerprints never search. Recorded at revision 9 by the build before the
+    // per-sphere triangle lists (session 24), which left it unchanged to the bit.
+    assert_eq!(
+        fingerprint_of("fingerprint-mesh.scenario.ron", 0.6, None, "mesh"),
+        (9, 60_000, 5_328_609_676_502_470_781),
+        "results changed: bump ENGINE_REVISION and record (revision, steps, hash) here"
+    );
+}
+
+#[test]
+fn a_mesh_wall_pour_resumes_bit_for_bit() {
+    // The triangle lists are not in a checkpoint: a restart makes them again, with a skin more
+    // reach, at the restored positions. Stopped at 0.305 s on one thread (between two
+    // insertions, whose new bodies would force a rebuild at once) and resumed on two, the pour
+    // must end in the fingerprint's state.
+    let frozen =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fingerprint-mesh.scenario.ron");
+    let loaded = LoadedScenario::from_file(&frozen).unwrap();
+    let out = dem_verification::temp_dir("engine", "mesh-resume");
+    let stop = RunOptions { threads: 1, out_dir: out.clone(), resume: false, stop_at: Some(0.305) };
+    let stopped = run_scenario(&loaded, &stop, &mut |_| {}).unwrap_err();
+    assert!(stopped.to_string().contains("stopped at"), "{stopped}");
+    let resume = RunOptions { threads: 2, out_dir: out.clone(), resume: true, stop_at: None };
+    let result = run_scenario(&loaded, &resume, &mut |_| {}).unwrap();
+    let state = std::fs::read(out.join("final.csv")).unwrap();
+    assert_eq!((result.steps, fnv1a(&state)), (60_000, 5_328_609_676_502_470_781));
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
