@@ -123,7 +123,7 @@ pub(crate) fn find_wall_candidates(
                         continue;
                     }
                     let centre = Point3::from(p);
-                    let near = if wall.has_parts {
+                    let near = if wall.shape.has_parts() {
                         let first = parts.len();
                         wall.shape.parts_within(&centre, reach, &mut parts);
                         wall_of.resize(parts.len(), w as u16);

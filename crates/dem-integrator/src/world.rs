@@ -207,8 +207,6 @@ pub struct WorldWall {
     /// Displacement from the initial position (m).
     pub offset: Vector3<f64>,
     offset_at_build: Vector3<f64>,
-    /// Whether the shape is made of parts ([`Wall::has_parts`]) that spheres list at rebuilds.
-    pub(crate) has_parts: bool,
 }
 
 impl WorldWall {
@@ -719,7 +717,6 @@ impl<L: ContactLaw> World<L> {
         }
         self.walls.push(WorldWall {
             name,
-            has_parts: shape.has_parts(),
             shape,
             material,
             velocity,
@@ -2172,12 +2169,9 @@ fn wall_chunk_body<L: ContactLaw>(
             found.clear();
             let centre = Point3::from(p.position - wall.offset);
             let reach = p.radius + inputs.max_range;
-            if wall.has_parts {
-                let parts = inputs.parts.parts_of_wall(&listed, &mut part_cursor, w as u16);
-                wall.shape.contacts_among(parts, &centre, reach, &mut found);
-            } else {
-                wall.shape.contacts_within(&centre, reach, &mut found);
-            }
+            // A wall without parts has none listed and searches itself whole.
+            let parts = inputs.parts.parts_of_wall(&listed, &mut part_cursor, w as u16);
+            wall.shape.contacts_among(parts, &centre, reach, &mut found);
             for contact in &found {
                 let mut history = old[old_start..]
                     .iter()
