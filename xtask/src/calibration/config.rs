@@ -33,6 +33,10 @@ pub struct CalibrationConfig {
     pub measurement: MeasurementConfig,
     /// Simulation sizes by profile name (`quick`, `default`, `paper`, …).
     pub profiles: BTreeMap<String, Profile>,
+    /// An observations file of published design runs (relative to this file) to compare the
+    /// design's responses with, run by run (`study_comparison` in `summary.json`).
+    #[serde(default)]
+    pub compare_with: Option<PathBuf>,
 }
 
 /// One design factor: a pair coefficient of the base scenario.

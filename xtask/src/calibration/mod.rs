@@ -2,6 +2,7 @@
 //! statistical analysis of a design's responses, and the report.
 
 pub mod analysis;
+pub mod comparison;
 pub mod config;
 pub mod report;
 pub mod simulate;

@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use super::analysis::Analysis;
+use super::comparison::StudyComparison;
 use super::config::CalibrationConfig;
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
@@ -104,6 +105,8 @@ struct Summary<'a> {
     notes: &'a [String],
     #[serde(skip_serializing_if = "Option::is_none")]
     law: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    study_comparison: Option<&'a StudyComparison>,
 }
 
 /// Everything the report is made of.
@@ -122,6 +125,8 @@ pub struct ReportInput<'a> {
     pub notes: &'a [String],
     /// The contact law's whole set-up as the engine ran it (`None` when nothing was simulated).
     pub law: Option<&'a str>,
+    /// The responses against published runs (the config's `compare_with`).
+    pub comparison: Option<&'a StudyComparison>,
 }
 
 /// Writes `report.md`, `summary.json` and the plots into `dir`; returns the files written.
@@ -152,6 +157,7 @@ pub fn write(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>> {
         verification: input.verification,
         notes: input.notes,
         law: input.law,
+        study_comparison: input.comparison,
     };
     let json = dir.join("summary.json");
     std::fs::write(&json, serde_json::to_string_pretty(&summary)?)
@@ -265,6 +271,9 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
         design.row(cells);
     }
     out.push_str(&design.render());
+    if let Some(c) = input.comparison {
+        out.push_str(&comparison_markdown(c)?);
+    }
     writeln!(
         out,
         "\n## ANOVA for the {} model (Type III sums of squares; cf. Table 5)\n",
@@ -373,6 +382,74 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
     for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "png")) {
         let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         writeln!(out, "![{name}]({name})\n")?;
+    }
+    Ok(out)
+}
+
+/// The responses beside the published runs, run by run, with the offset and RMS.
+fn comparison_markdown(c: &StudyComparison) -> Result<String> {
+    let mut out = String::new();
+    writeln!(
+        out,
+        "\n## Against {} ({})\n\nEach published run beside this design's response at the same \
+         point (difference = ours − published; se = published sd/√n, n as the file assumes).\n",
+        c.name, c.source
+    )?;
+    let mut table = Table::new([
+        "run",
+        "std",
+        "coded",
+        "ours (°)",
+        "published (°)",
+        "sd (°)",
+        "n",
+        "difference (°)",
+    ]);
+    for r in &c.runs {
+        let coded: Vec<String> = r.coded.iter().map(|x| format!("{x:.2}")).collect();
+        table.row([
+            r.run.clone(),
+            r.std_order.to_string(),
+            coded.join(", "),
+            format!("{:.2}", r.simulated_deg),
+            format!("{:.2}", r.published_deg),
+            opt(r.published_sd_deg, 2),
+            r.published_n.to_string(),
+            format!("{:+.2}", r.difference_deg),
+        ]);
+    }
+    out.push_str(&table.render());
+    writeln!(
+        out,
+        "\nMean difference **{:+.2}°**, RMS **{:.2}°**; {} of {} runs within two published standard \
+         errors.",
+        c.mean_difference_deg,
+        c.rms_difference_deg,
+        c.within_two_standard_errors,
+        c.runs.len()
+    )?;
+    if !c.unmatched_design_rows.is_empty() {
+        let rows: Vec<String> = c.unmatched_design_rows.iter().map(usize::to_string).collect();
+        writeln!(out, "\nDesign rows with no published run: {}.", rows.join(", "))?;
+    }
+    if let Some(g) = &c.gap_model {
+        writeln!(
+            out,
+            "\nWhere the gap lies: the differences fitted with the {} model over the coded points \
+             (the intercept is the offset at the centre, the main effects its slopes across the \
+             box, the squares its curvature; residual sd {:.2}°).\n",
+            g.order, g.residual_sd_deg
+        )?;
+        let mut gap = Table::new(["term", "estimate (°)", "std. error (°)", "p"]);
+        for k in &g.coefficients {
+            gap.row([
+                k.term.clone(),
+                format!("{:+.2}", k.estimate),
+                format!("{:.2}", k.std_error),
+                p_text(k.p),
+            ]);
+        }
+        out.push_str(&gap.render());
     }
     Ok(out)
 }

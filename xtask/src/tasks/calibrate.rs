@@ -16,9 +16,11 @@ use anyhow::{Context, Result, bail};
 use dem_stats::{AxialDistance, CcdSpec, Table};
 
 use crate::calibration::analysis::{analyse, factor_ranges};
+use crate::calibration::comparison::{self, StudyComparison};
 use crate::calibration::config::{Alpha, CalibrationConfig, DEFAULT_CONFIG_PATH};
 use crate::calibration::report::{self, DesignRow, ReportInput, Verification, mean_sd};
 use crate::calibration::simulate::{self, BaseScenario, PileJob, PileOutcome};
+use crate::diagnose::observations::{self, Observations};
 use crate::executor::{ExecutorArgs, run_jobs};
 use crate::store::Store;
 
@@ -77,13 +79,18 @@ pub fn run(args: Args) -> Result<()> {
     // Fails here, before any simulation, when the output directory is not writable.
     Store::open(&out)?;
     match &args.responses {
-        Some(path) => analyse_given(&config, path, &out),
+        Some(path) => analyse_given(&config, &config_path, path, &out),
         None => calibrate(&config, &config_path, &profile_name, &args, &out),
     }
 }
 
 /// `--responses`: the analysis half on given responses.
-fn analyse_given(config: &CalibrationConfig, path: &Path, out: &Path) -> Result<()> {
+fn analyse_given(
+    config: &CalibrationConfig,
+    config_path: &Path,
+    path: &Path,
+    out: &Path,
+) -> Result<()> {
     let (coded, responses, warnings) = read_responses(config, path)?;
     for warning in &warnings {
         eprintln!("warning: {warning}");
@@ -108,6 +115,8 @@ fn analyse_given(config: &CalibrationConfig, path: &Path, out: &Path) -> Result<
         .collect();
     let mut notes = vec![format!("Responses read from {}; nothing was simulated.", path.display())];
     notes.extend(warnings);
+    let reference = reference_runs(config, config_path)?;
+    let comparison = compare_with(config, config_path, reference.as_ref(), &design)?;
     let input = ReportInput {
         config,
         profile: "responses",
@@ -116,8 +125,37 @@ fn analyse_given(config: &CalibrationConfig, path: &Path, out: &Path) -> Result<
         verification: None,
         notes: &notes,
         law: None,
+        comparison: comparison.as_ref(),
     };
     finish(out, &input)
+}
+
+/// The config's `compare_with` file (relative to the config), read and checked, when it names
+/// one: read before any simulation, so that a bad file costs nothing.
+fn reference_runs(
+    config: &CalibrationConfig,
+    config_path: &Path,
+) -> Result<Option<(PathBuf, Observations)>> {
+    let Some(file) = &config.compare_with else { return Ok(None) };
+    let path = config_path.parent().unwrap_or(Path::new(".")).join(file);
+    let observations = observations::load(&path)
+        .with_context(|| format!("{}: field `compare_with`", config_path.display()))?;
+    Ok(Some((path, observations)))
+}
+
+/// The design against the reference runs, when there are any.
+fn compare_with(
+    config: &CalibrationConfig,
+    config_path: &Path,
+    reference: Option<&(PathBuf, Observations)>,
+    design: &[DesignRow],
+) -> Result<Option<StudyComparison>> {
+    reference
+        .map(|(path, observations)| {
+            comparison::compare(config, design, observations, path)
+                .with_context(|| format!("{}: field `compare_with`", config_path.display()))
+        })
+        .transpose()
 }
 
 fn finish(out: &Path, input: &ReportInput<'_>) -> Result<()> {
@@ -185,6 +223,7 @@ fn calibrate(
     out: &Path,
 ) -> Result<()> {
     let profile = config.profile(profile_name)?;
+    let reference = reference_runs(config, config_path)?;
     let base = BaseScenario::load(config_path, &profile.scenario)
         .with_context(|| format!("profile {profile_name:?}"))?;
     let store = Store::open(&out.join("runs"))?;
@@ -339,6 +378,7 @@ fn calibrate(
             blocked.join(", ")
         ));
     }
+    let comparison = compare_with(config, config_path, reference.as_ref(), &rows)?;
     let input = ReportInput {
         config,
         profile: profile_name,
@@ -347,6 +387,7 @@ fn calibrate(
         verification: Some(&verification),
         notes: &notes,
         law: results.first().map(|r| r.law.as_str()),
+        comparison: comparison.as_ref(),
     };
     finish(out, &input)
 }
