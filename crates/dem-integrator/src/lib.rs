@@ -44,35 +44,7 @@
 /// (`results_change_only_with_the_engine_revision` in `tests/engine.rs`) fails when results
 /// change without a bump.
 ///
-/// Revision 2: the critical step uses each template's contact mass (issue #5, VALIDATION E18).
-/// Revision 3: Hertz–Mindlin's step against a wall takes the particle material's Rayleigh time
-/// only, not the wall's (VALIDATION E21). HSCM and Hooke results are unchanged.
-/// Revision 4: after a neighbour rebuild that sorted the bodies, the force pass splits the
-/// spheres into chunks as the bodies now lie; before, a world of bodies with different sphere
-/// counts (straws and films) used the ranges of the old order for that step, and spheres near
-/// a chunk border restarted their wall contacts' springs (VALIDATION E22). Worlds whose bodies
-/// all have the same sphere count are unchanged.
-/// Revision 5: chunks of at least 1024 spheres instead of 256 bodies, and each chunk's force pass
-/// adds the j side of a pair within the chunk to its sphere's sum at once; only pairs across
-/// chunks leave theirs for the summation to gather (VALIDATION E14). The sums are made in a
-/// different order, so results change by round-off.
-/// Revision 6: results carry the funnel's discharge ([`observe::Discharge`]); what is simulated is
-/// unchanged to the bit (the fingerprints' hashes stand), but revision-5 results lack it.
-/// Revision 7: the free rotation of clumps takes a sub-rotation's sine and cosine from their
-/// small-angle series and the double-angle identities instead of libm, and renormalises the
-/// quaternion once a step instead of after each of its five sub-rotations (the `rotation`
-/// module; VALIDATION E15): the same scheme, different round-off.
-/// Revision 8: rolling models named by their references (issue #28). `cdt` takes EDEM's lever,
-/// the distance from the contact point to the particle's centre of mass (a single sphere's
-/// lever is now `R − δ R*/R` instead of `R`; `rolling_lever: sphere` keeps the old one); the new
-/// `epsd2` is LIGGGHTS' (`k_r = k_t R*²`), and the LIGGGHTS pour decks use it instead of `epsd`
-/// without its dashpot. `epsd` and `none` results are unchanged.
-/// Revision 9: a clump of one sphere has its mass properties exactly (dem-geometry's
-/// `mass_properties`): centroid at the sphere's centre, `4/3 π r³`, an isotropic tensor and the
-/// identity frame. The integrated ones left the centroid 1e-20 m off and an arbitrary frame, so
-/// every `Sphere` template was a rotating one-sphere clump and paid the free rotation (44 % of a
-/// single-core funnel pour of spheres, perf, session 23). Clumps of two or more spheres are
-/// unchanged.
+/// Each revision's change and the figures it moved are in `CHANGELOG.md` at the workspace root.
 pub const ENGINE_REVISION: u32 = 9;
 
 pub mod aor;
