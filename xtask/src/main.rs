@@ -53,6 +53,8 @@ enum Task {
     Repose(tasks::repose::Args),
     /// Benchmark the engine on the LIGGGHTS reference pour decks.
     BenchPour(tasks::bench_pour::Args),
+    /// One calibration pile's speed by phase (pour, settle), optionally on 1 and N threads.
+    BenchPile(tasks::bench_pile::Args),
     /// The engine against LIGGGHTS 3.8 on the funnel angle-of-repose deck (issue #28).
     LiggghtsAor(tasks::liggghts_aor::Args),
 }
@@ -120,6 +122,7 @@ fn run_task() -> anyhow::Result<()> {
         Task::Rig(a) => tasks::rig::run(a),
         Task::Repose(a) => tasks::repose::run(a),
         Task::BenchPour(a) => tasks::bench_pour::run(a),
+        Task::BenchPile(a) => tasks::bench_pile::run(a),
         Task::LiggghtsAor(a) => tasks::liggghts_aor::run(a),
     }
 }

@@ -1,6 +1,7 @@
 //! One module per task. Each has `Args` (clap) and `run(Args) -> anyhow::Result<()>`.
 
 pub mod ball_count;
+pub mod bench_pile;
 pub mod bench_pour;
 pub mod calibrate;
 pub mod ccd;
