@@ -171,4 +171,24 @@ mod tests {
         assert!(decode::<H>(&data[1..], 3).is_none());
         assert!(!is_registered::<(u8, u8)>());
     }
+
+    /// Whether the law a spec dispatches to has a registered history codec.
+    struct HasCodec;
+
+    impl dem_contact::LawVisitor for HasCodec {
+        type Output = bool;
+        fn visit<L: dem_contact::ContactLaw + 'static>(self, _law: L) -> bool {
+            is_registered::<L::History>()
+        }
+    }
+
+    /// Every registered law combination can be checkpointed: a law added to the registry whose
+    /// history type has no codec here fails this test, not a user's restart.
+    #[test]
+    fn every_registered_law_combination_has_a_history_codec() {
+        for spec in dem_contact::LawSpec::all_combinations() {
+            let label = format!("{spec:?}");
+            assert!(spec.dispatch(HasCodec).unwrap(), "no history codec for {label}");
+        }
+    }
 }
