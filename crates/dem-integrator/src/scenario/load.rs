@@ -90,6 +90,12 @@ impl LoadedScenario {
         EngineError::Scenario { path: self.path.clone(), line, column, message: message.into() }
     }
 
+    /// An error at byte `offset` of the text, by its line and column.
+    pub(super) fn error_at_offset(&self, offset: usize, message: impl Into<String>) -> EngineError {
+        let (line, column) = line_column(&self.text, offset);
+        EngineError::Scenario { path: self.path.clone(), line, column, message: message.into() }
+    }
+
     /// Byte offset of the value at `steps` from the file's top-level struct (fields by name, list
     /// elements by index): where the last field's name is written (a list element's start), as
     /// deep as the text can be followed; `None` if not even the first step is found.
@@ -105,15 +111,7 @@ impl LoadedScenario {
         message: impl Into<String>,
     ) -> EngineError {
         match self.value_offset(steps) {
-            Some(offset) => {
-                let (line, column) = line_column(&self.text, offset);
-                EngineError::Scenario {
-                    path: self.path.clone(),
-                    line,
-                    column,
-                    message: message.into(),
-                }
-            }
+            Some(offset) => self.error_at_offset(offset, message),
             None => {
                 let last = steps.iter().rev().find_map(|s| match s {
                     Step::Field(key) | Step::Key(key) => Some(*key),

@@ -12,7 +12,6 @@ use nalgebra::{Point3, Vector3};
 use super::load::LoadedScenario;
 use super::ron_spans;
 use super::schema::{MeshPartSpec, MeshRole, RigSpec, default_lift_speed};
-use super::spans::line_column;
 use crate::EngineError;
 
 impl LoadedScenario {
@@ -50,15 +49,7 @@ impl LoadedScenario {
         message: impl Into<String>,
     ) -> EngineError {
         match self.rig_offset(part, key) {
-            Some(offset) => {
-                let (line, column) = line_column(&self.text, offset);
-                EngineError::Scenario {
-                    path: self.path.clone(),
-                    line,
-                    column,
-                    message: message.into(),
-                }
-            }
+            Some(offset) => self.error_at_offset(offset, message),
             None => self.error_at("rig", message),
         }
     }
