@@ -38,8 +38,9 @@ pub struct DiagnoseConfig {
     /// The calibrated parameters: set to their optimum in the base scenario; those with a
     /// `design_range` are refitted.
     pub calibrated: Vec<Calibrated>,
-    /// The effects to try (default: the whole library with its default ranges).
-    #[serde(default = "all_effects")]
+    /// The effects to try (default: those of [`EffectKind::by_default`], the library's first
+    /// six, with their default ranges; the others are tried only when listed).
+    #[serde(default = "default_effects")]
     pub effects: Vec<EffectChoice>,
     /// How the simulations are designed.
     pub design: DesignSettings,
@@ -56,8 +57,12 @@ pub struct DiagnoseConfig {
     pub selftest: Option<SelftestSpec>,
 }
 
-fn all_effects() -> Vec<EffectChoice> {
-    EffectKind::ALL.into_iter().map(|effect| EffectChoice { effect, range: None }).collect()
+fn default_effects() -> Vec<EffectChoice> {
+    EffectKind::ALL
+        .into_iter()
+        .filter(|k| k.by_default())
+        .map(|effect| EffectChoice { effect, range: None })
+        .collect()
 }
 
 /// A calibrated parameter.
@@ -99,9 +104,12 @@ impl Calibrated {
 #[serde(deny_unknown_fields)]
 pub struct EffectChoice {
     /// Which effect (`cohesion`, `elongation`, `polydispersity`, `film`, `rolling_model`,
-    /// `wall_friction`).
+    /// `wall_friction`, `shortening`, `hollow`, `film_resolution`, `pile_size`,
+    /// `rolling_lever`; see [`super::effects`]).
     pub effect: EffectKind,
-    /// `(off, max)` instead of the library's default range.
+    /// `(off, max)` instead of the library's default range (`max` may lie below `off`, e.g.
+    /// `elongation` towards shorter straws; a switch's `max` is its on value, which only
+    /// `hollow` reads).
     #[serde(default)]
     pub range: Option<(f64, f64)>,
 }
@@ -361,5 +369,65 @@ impl DiagnoseConfig {
     /// The base scenario's path.
     pub fn scenario_path(&self, config_path: &Path) -> PathBuf {
         config_path.parent().unwrap_or(Path::new(".")).join(&self.scenario)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use anyhow::Context;
+
+    use super::*;
+    use crate::diagnose::effects::Effect;
+    use crate::diagnose::pipeline::Setup;
+
+    /// The study's configuration with its `effects: [...]` list replaced by `effects` (`""`: no
+    /// list at all).
+    fn study_with_effects(effects: &str) -> Result<DiagnoseConfig> {
+        let text = std::fs::read_to_string(STUDY_CONFIG_PATH)?;
+        let start = text.find("    effects: [").context("no effects list")?;
+        let end = start + text[start..].find("],\n").context("unclosed effects list")? + 3;
+        let text = format!("{}{effects}{}", &text[..start], &text[end..]);
+        let config: DiagnoseConfig =
+            crate::ron_file::parse(&text, "study (edited)", &crate::ron_file::implicit_some())?;
+        config.check()?;
+        Ok(config)
+    }
+
+    #[test]
+    fn the_new_effects_are_accepted_by_the_config_and_resolved() -> Result<()> {
+        let config = study_with_effects(
+            "effects: [(effect: elongation, range: Some((1.0, 0.7))), (effect: shortening), \
+             (effect: hollow), (effect: hollow_dummy_placeholder)],\n",
+        );
+        assert!(config.is_err(), "an unknown effect name must be refused");
+        let config = study_with_effects(
+            "effects: [(effect: elongation, range: Some((1.0, 0.7))), (effect: shortening), \
+             (effect: hollow, range: Some((0.0, 0.2))), (effect: film_resolution), \
+             (effect: pile_size, range: Some((1.0, 2.0))), (effect: rolling_lever)],\n",
+        )?;
+        let setup = Setup::new(config, Path::new(STUDY_CONFIG_PATH))?;
+        let resolved: Vec<(EffectKind, f64, f64)> =
+            setup.effects.iter().map(|e: &Effect| (e.kind, e.off, e.max)).collect();
+        assert_eq!(
+            resolved,
+            [
+                (EffectKind::Elongation, 1.0, 0.7),
+                (EffectKind::Shortening, 1.0, 0.7),
+                (EffectKind::Hollow, 0.0, 0.2),
+                (EffectKind::FilmResolution, 2.0, 10.0),
+                (EffectKind::PileSize, 1.0, 2.0),
+                (EffectKind::RollingLever, 0.0, 1.0),
+            ]
+        );
+        Ok(())
+    }
+
+    #[test]
+    fn a_config_without_effects_tries_the_default_six() -> Result<()> {
+        let config = study_with_effects("")?;
+        let kinds: Vec<EffectKind> = config.effects.iter().map(|e| e.effect).collect();
+        assert_eq!(kinds, EffectKind::ALL[..6]);
+        assert_eq!(kinds[5], EffectKind::WallFriction);
+        Ok(())
     }
 }
