@@ -19,6 +19,15 @@ use std::time::Instant;
 
 use dem_integrator::scenario::Progress;
 use serde::{Deserialize, Serialize};
+use statrs::statistics::{Data, OrderStatistics};
+
+/// The median of repeated speed figures (statrs: the mean of the middle two for an even count);
+/// `None` for none. Every speed report (`bench-pour`, `bench-pile`, `liggghts-aor`) takes its
+/// medians here.
+pub fn median(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let values: Vec<f64> = values.into_iter().collect();
+    (!values.is_empty()).then(|| Data::new(values).median())
+}
 
 /// One phase's work and wall time.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -18,7 +18,7 @@ use anyhow::{Context, Result};
 use dem_integrator::scenario::{LoadedScenario, RunOptions, run_scenario};
 use serde::Serialize;
 
-use crate::pour_speed::{PhaseSpeed, PourSpeed, Timeline};
+use crate::pour_speed::{PhaseSpeed, PourSpeed, Timeline, median};
 
 /// The default calibration's base scenario.
 const DEFAULT_PILE: &str =
@@ -164,7 +164,7 @@ fn summarise(
         .enumerate()
         .map(|(k, phase)| {
             let of = |f: &dyn Fn(&PhaseSpeed) -> f64| {
-                median(runs.iter().map(|r| f(&r.speed.phases()[k].1)).collect())
+                median(runs.iter().map(|r| f(&r.speed.phases()[k].1))).unwrap_or(0.0)
             };
             PhaseMedians {
                 phase,
@@ -175,24 +175,16 @@ fn summarise(
             }
         })
         .collect();
-    let speedup = (scaling && !one_thread.is_empty()).then(|| {
-        median(one_thread.iter().zip(&runs).map(|(one, many)| one.wall_s / many.wall_s).collect())
-    });
+    let speedup = if scaling {
+        median(one_thread.iter().zip(&runs).map(|(one, many)| one.wall_s / many.wall_s))
+    } else {
+        None
+    };
     let same_bits = scaling.then(|| {
         let first = &runs[0].final_state;
         runs.iter().chain(&one_thread).all(|r| &r.final_state == first)
     });
     PileBench { scenario, runs, phases, one_thread, speedup, same_bits }
-}
-
-fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    match n {
-        0 => 0.0,
-        _ if n % 2 == 1 => values[n / 2],
-        _ => 0.5 * (values[n / 2 - 1] + values[n / 2]),
-    }
 }
 
 fn print_table(bench: &PileBench) {

@@ -30,7 +30,6 @@ use dem_contact::{ContactLaw, LawVisitor};
 use dem_integrator::decks;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
-use statrs::statistics::{Data, OrderStatistics};
 
 /// Command-line arguments.
 #[derive(clap::Args)]
@@ -348,10 +347,10 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The median of the values (statrs: the mean of the middle two for an even count; NaN for
-/// none).
+/// The median of the values ([`crate::pour_speed::median`]); NaN for none, which the JSON
+/// prints as null.
 fn median(values: impl Iterator<Item = f64>) -> f64 {
-    Data::new(values.collect::<Vec<f64>>()).median()
+    crate::pour_speed::median(values).unwrap_or(f64::NAN)
 }
 
 /// What a LIGGGHTS run took.

@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 use crate::calibration::simulate::{scenario_ron, write_scenario};
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
-use crate::pour_speed::{PourSpeed, Timeline, liggghts_speed};
+use crate::pour_speed::{PourSpeed, Timeline, liggghts_speed, median};
 
 /// Which of our rigs to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -517,7 +517,7 @@ Speed by phase (one core each unless `--threads`/`--np` say otherwise; pour: unt
             .filter(|(run, _)| run.code == code)
             .filter_map(|(_, s)| s.phases()[phase].1.steps_per_s())
             .collect();
-        median(&rates)
+        median(rates)
     };
     let ratios: Vec<String> = PourSpeed::default()
         .phases()
@@ -538,18 +538,6 @@ Steps per second, ours ÷ LIGGGHTS (medians over seeds): {}.
         );
     }
     md
-}
-
-/// The median of `values` (`None` when empty).
-fn median(values: &[f64]) -> Option<f64> {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    match n {
-        0 => None,
-        _ if n % 2 == 1 => Some(v[n / 2]),
-        _ => Some(0.5 * (v[n / 2 - 1] + v[n / 2])),
-    }
 }
 
 fn write_outputs(args: &Args, results: &[CaseResult], reference_name: &str) -> Result<()> {
