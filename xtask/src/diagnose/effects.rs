@@ -455,21 +455,7 @@ fn elongate(s: &mut Scenario, name: &str, factor: f64) -> Result<()> {
         match &mut t.shape {
             ShapeSpec::Straw { diameter, length, balls } => {
                 let (d0, l0) = (*diameter, *length);
-                let d = d0 * factor.powf(-1.0 / 3.0);
-                let l = l0 * factor.powf(2.0 / 3.0);
-                if l < d {
-                    bail!(
-                        "effect {name}: aspect factor {factor} makes template `{}` ({:.2} × {:.2} \
-                         mm) {:.2} mm long at {:.2} mm thick: a straw must be at least as long as \
-                         its diameter (factor ≥ {:.3})",
-                        t.name,
-                        d0 * 1e3,
-                        l0 * 1e3,
-                        l * 1e3,
-                        d * 1e3,
-                        d0 / l0
-                    );
-                }
+                let (d, l) = elongated(name, &t.name, d0, l0, factor)?;
                 // Keep the row's pitch per diameter: (L − d)/(n − 1) ∝ d; at least two balls.
                 if *balls > 1 && l0 > d0 {
                     let pitch = (l0 - d0) / (*balls as f64 - 1.0) / d0;
@@ -480,17 +466,7 @@ fn elongate(s: &mut Scenario, name: &str, factor: f64) -> Result<()> {
                 any = true;
             }
             ShapeSpec::HollowStraw { diameter, length, skin, sphere_radius } => {
-                let (d0, l0) = (*diameter, *length);
-                let d = d0 * factor.powf(-1.0 / 3.0);
-                let l = l0 * factor.powf(2.0 / 3.0);
-                if l < d {
-                    bail!(
-                        "effect {name}: aspect factor {factor} makes hollow template `{}` shorter \
-                         than its diameter (factor ≥ {:.3})",
-                        t.name,
-                        d0 / l0
-                    );
-                }
+                let (d, l) = elongated(name, &t.name, *diameter, *length, factor)?;
                 dem_geometry::shapes::hollow_straw(d, l, *skin, *sphere_radius).map_err(|e| {
                     anyhow::anyhow!("effect {name}: hollow template `{}`: {e}", t.name)
                 })?;
@@ -508,6 +484,27 @@ fn elongate(s: &mut Scenario, name: &str, factor: f64) -> Result<()> {
 }
 
 /// `hollow`: every solid straw a tube of spheres of `ratio` × its diameter, skin twice that.
+/// A straw's diameter and length made `factor` times more elongated at equal volume (`d ×
+/// factor^−⅓`, `l × factor^⅔`), for solid and hollow straws alike; refused when the straw would be
+/// shorter than it is thick.
+fn elongated(name: &str, template: &str, d0: f64, l0: f64, factor: f64) -> Result<(f64, f64)> {
+    let d = d0 * factor.powf(-1.0 / 3.0);
+    let l = l0 * factor.powf(2.0 / 3.0);
+    if l < d {
+        bail!(
+            "effect {name}: aspect factor {factor} makes template `{template}` ({:.2} × {:.2} mm) \
+             {:.2} mm long at {:.2} mm thick: a straw must be at least as long as its diameter \
+             (factor ≥ {:.3})",
+            d0 * 1e3,
+            l0 * 1e3,
+            l * 1e3,
+            d * 1e3,
+            d0 / l0
+        );
+    }
+    Ok((d, l))
+}
+
 fn hollow(s: &mut Scenario, ratio: f64) -> Result<()> {
     if !(ratio > 0.0 && ratio <= 0.25) {
         bail!(
