@@ -85,6 +85,29 @@ fn check_straw(diameter: f64, length: f64) -> Result<(), GeometryError> {
     Ok(())
 }
 
+/// Most spheres one shape builder will make. The study's finest straw has 253 and its film
+/// 100; a count far above this is a slip in a file (a million-sphere clump would also make every
+/// contact search over it crawl), and refusing it before allocating keeps a typo from aborting
+/// the process for want of memory.
+pub const MAX_SPHERES_PER_CLUMP: usize = 100_000;
+
+/// Refuses a shape whose sphere count, computed in floating point so that it cannot overflow,
+/// exceeds [`MAX_SPHERES_PER_CLUMP`].
+fn check_count(parameter: &'static str, value: f64, count: f64) -> Result<(), GeometryError> {
+    if count.is_finite() && count <= MAX_SPHERES_PER_CLUMP as f64 {
+        Ok(())
+    } else {
+        Err(GeometryError::Parameter {
+            parameter,
+            value,
+            message: format!(
+                "would make {count:.3e} spheres, more than the {MAX_SPHERES_PER_CLUMP} one clump \
+                 may have"
+            ),
+        })
+    }
+}
+
 /// Evenly spaced positions from −half to half (one position: 0).
 fn spaced(count: usize, half: f64) -> impl Iterator<Item = f64> {
     (0..count).map(move |i| {
@@ -104,6 +127,7 @@ pub fn straw(diameter: f64, length: f64, model: StrawModel) -> Result<Vec<Sphere
                     message: "a straw needs at least one sphere".into(),
                 });
             }
+            check_count("balls", n as f64, n as f64)?;
             let radius = diameter / 2.0;
             Ok(spaced(n, length / 2.0 - radius)
                 .map(|x| Sphere { centre: Vector3::new(x, 0.0, 0.0), radius })
@@ -118,6 +142,8 @@ pub fn straw(diameter: f64, length: f64, model: StrawModel) -> Result<Vec<Sphere
                 });
             }
             let (radius, ring_counts, layers) = resolved_layout(diameter, length, rings);
+            let per_layer = 1 + ring_counts.iter().sum::<usize>();
+            check_count("length", length, layers as f64 * per_layer as f64)?;
             let mut spheres = Vec::new();
             for (layer, x) in spaced(layers, length / 2.0 - radius).enumerate() {
                 spheres.push(Sphere { centre: Vector3::new(x, 0.0, 0.0), radius });
@@ -145,7 +171,7 @@ fn resolved_layout(diameter: f64, length: f64, rings: usize) -> (f64, Vec<usize>
     let counts =
         (1..=rings).map(|j| (PI / (0.435 / j as f64).asin() - 1e-9).ceil() as usize).collect();
     let span = length - 2.0 * radius;
-    let layers = ((span / radius) - 1e-9).ceil().max(0.0) as usize + 1;
+    let layers = (((span / radius) - 1e-9).ceil().max(0.0) as usize).saturating_add(1);
     (radius, counts, layers)
 }
 
@@ -155,7 +181,7 @@ pub fn resolved_count(diameter: f64, length: f64, rings: usize) -> Option<usize>
         return None;
     }
     let (_, counts, layers) = resolved_layout(diameter, length, rings);
-    Some(layers * (1 + counts.iter().sum::<usize>()))
+    Some(layers.saturating_mul(1 + counts.iter().sum::<usize>()))
 }
 
 /// Spheres of a hollow straw (open tube): outer `diameter`, `length`, wall thickness `skin`,
@@ -189,8 +215,12 @@ pub fn hollow_straw(
         });
     }
     let pitch = 0.7 * 2.0 * sphere_radius;
-    let radial_layers = ((skin / (2.0 * sphere_radius)).round() as usize).max(1);
-    let rings = ((length - 2.0 * sphere_radius) / pitch).round() as usize + 1;
+    let radial_layers_f = (skin / (2.0 * sphere_radius)).round().max(1.0);
+    let rings_f = ((length - 2.0 * sphere_radius) / pitch).round() + 1.0;
+    let per_ring_f = (TAU * (outer - sphere_radius) / pitch).round().max(3.0);
+    check_count("sphere_radius", sphere_radius, radial_layers_f * rings_f * per_ring_f)?;
+    let radial_layers = radial_layers_f as usize;
+    let rings = rings_f as usize;
     let mut spheres = Vec::new();
     for q in 0..radial_layers {
         let rho = if radial_layers == 1 {
@@ -235,6 +265,7 @@ pub fn film_sheet(
             message: "a film needs at least one sphere each way".into(),
         });
     }
+    check_count("nx/ny", nx.max(ny) as f64, nx as f64 * ny as f64)?;
     let (px, py) = (width_x / nx as f64, width_y / ny as f64);
     let mut spheres = Vec::with_capacity(nx * ny);
     for i in 0..nx {
@@ -307,6 +338,26 @@ pub fn cylinder_errors(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_shape_of_too_many_spheres_is_refused_before_it_is_allocated() {
+        // Each of these once asked for terabytes (a mutated scenario's `balls: 99999999999`).
+        let refused = [
+            straw(5e-3, 10e-3, StrawModel::Row(99_999_999_999)),
+            straw(5e-3, 1e308, StrawModel::Resolved(2)),
+            hollow_straw(5e-3, 7e-3, 1e-3, 1e-320),
+            hollow_straw(5e-3, 1e308, 1e-3, 0.5e-3),
+            film_sheet(0.01, 0.01, 1 << 40, 1 << 40, 1e-4),
+        ];
+        for r in refused {
+            let e = r.unwrap_err().to_string();
+            assert!(e.contains("more than the 100000 one clump may have"), "{e}");
+        }
+        assert_eq!(
+            straw(5e-3, 10e-3, StrawModel::Row(MAX_SPHERES_PER_CLUMP)).unwrap().len(),
+            100_000
+        );
+    }
 
     #[test]
     fn study_counts() {
