@@ -161,7 +161,9 @@ pub fn compare(
         })
         .count();
     let order: ModelOrder = config.design.model.parse().unwrap_or(ModelOrder::Quadratic);
-    let gap_model = gap_model(&config.factor_names(), &runs, order);
+    let coded: Vec<Vec<f64>> = runs.iter().map(|r| r.coded.clone()).collect();
+    let gaps: Vec<f64> = runs.iter().map(|r| r.difference_deg).collect();
+    let gap_model = fit_gap(&config.factor_names(), &coded, &gaps, order);
     Ok(StudyComparison {
         name: observations.name.clone(),
         source: observations.source.clone(),
@@ -180,14 +182,20 @@ pub fn compare(
     })
 }
 
-/// The differences fitted with `order` over the runs' coded points; `None` where the fit is
-/// not possible (fewer runs than terms plus one, or a singular design).
-fn gap_model(names: &[String], runs: &[RunComparison], order: ModelOrder) -> Option<GapModel> {
-    let points: Vec<f64> = runs.iter().flat_map(|r| r.coded.iter().copied()).collect();
-    let gaps: Vec<f64> = runs.iter().map(|r| r.difference_deg).collect();
-    let data = Dataset::new(names.to_vec(), "difference", points, gaps).ok()?;
+/// Differences (`gaps`, one per point) fitted with `order` over coded `points` (one row of
+/// `names.len()` coordinates each); `None` where the fit is not possible (no more points than
+/// terms, or a singular design). Also the diagnosis's gap over a design
+/// ([`crate::diagnose::design_gap`]).
+pub fn fit_gap(
+    names: &[String],
+    points: &[Vec<f64>],
+    gaps: &[f64],
+    order: ModelOrder,
+) -> Option<GapModel> {
+    let flat: Vec<f64> = points.iter().flatten().copied().collect();
+    let data = Dataset::new(names.to_vec(), "difference", flat, gaps.to_vec()).ok()?;
     let model = data.fit(order).ok()?;
-    (model.coefficients().len() < runs.len()).then(|| GapModel {
+    (model.coefficients().len() < gaps.len()).then(|| GapModel {
         order: order.name(),
         coefficients: model.coefficients().to_vec(),
         residual_sd_deg: model.statistics().std_dev,
@@ -196,7 +204,7 @@ fn gap_model(names: &[String], runs: &[RunComparison], order: ModelOrder) -> Opt
 
 /// The value a condition's changes give to a factor's parameter (the last such change wins, as
 /// they are applied in order); `None` when no change sets it.
-fn factor_value(parameter: &Parameter, changes: &[Change]) -> Option<f64> {
+pub fn factor_value(parameter: &Parameter, changes: &[Change]) -> Option<f64> {
     let same = |a: &str, b: &str| {
         let (x, y) = parameter.materials();
         (a == x && b == y) || (a == y && b == x)

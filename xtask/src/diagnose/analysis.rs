@@ -627,6 +627,9 @@ pub struct Diagnosis {
     /// Where the gap lies (significant entries first).
     #[serde(rename = "where")]
     pub where_: Vec<WhereEntry>,
+    /// Where the angle's gap lies across the design box, per model fitted to every condition,
+    /// when the conditions set the calibrated parameters (a design's runs); else empty.
+    pub design_gap: Vec<super::design_gap::DesignGap>,
     /// The effects, best score first (unscored ones last).
     pub effects: Vec<EffectResult>,
     /// The named effect, `None` when there is no significant model-form gap or no effect
@@ -974,6 +977,13 @@ pub fn diagnose(
     if let Some(b) = best_model {
         residuals.push((plan.models[b].name.clone(), assessments[b].fit.residuals.clone()));
     }
+    let all_fits: Vec<(String, Vec<Residual>)> = plan
+        .models
+        .iter()
+        .zip(&assessments)
+        .map(|(m, a)| (m.name.clone(), a.fit.residuals.clone()))
+        .collect();
+    let design_gap = super::design_gap::design_gaps(setup, obs, &all_fits);
     let mut notes = surfaces.warnings.clone();
     if surfaces.blocked > 0 {
         notes.push(format!(
@@ -990,6 +1000,7 @@ pub fn diagnose(
         observations: obs.name.clone(),
         budget,
         where_,
+        design_gap,
         effects: effects.into_iter().map(|e| e.1).collect(),
         top_effect,
         top_two,

@@ -15,6 +15,7 @@
 //! - [`fit`]: weighted least squares of the parameters, held-out scores, ranking;
 //! - [`bootstrap`]: what margin noise alone gives, surrogates redrawn with the piles;
 //! - [`analysis`]: the budget, where the gap lies, the effects, the next measurement, findings;
+//!   [`design_gap`]: where it lies across a design box, when the conditions are a design's runs;
 //! - [`report`]: `report.md`, `summary.json`, `designs.csv`, plots;
 //! - [`run`]: one observations file end to end; [`selftest`]: synthetic tests with a known
 //!   effect; [`synthetic`]: simulated piles written as observations.
@@ -23,6 +24,7 @@ pub mod analysis;
 pub mod bootstrap;
 pub mod changes;
 pub mod config;
+pub mod design_gap;
 pub mod effects;
 pub mod fit;
 #[cfg(test)]

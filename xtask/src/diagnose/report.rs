@@ -196,6 +196,7 @@ pub fn write(
         md.push_str(&where_.render());
         let _ = writeln!(md);
     }
+    md.push_str(&design_gap_markdown(diagnosis));
     let _ = writeln!(md, "## Effects, best held-out score first\n");
     let _ = writeln!(
         md,
@@ -328,6 +329,47 @@ fn write_designs(out: &Path, plan: &Plan, values: &[PileValues]) -> Result<PathB
     let path = out.join("designs.csv");
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     Ok(path)
+}
+
+/// The angle's gap over the design box per model (nothing when the conditions are no design).
+fn design_gap_markdown(d: &Diagnosis) -> String {
+    let Some(first) = d.design_gap.first() else { return String::new() };
+    let mut md = String::new();
+    let letters: Vec<String> = first
+        .factors
+        .iter()
+        .enumerate()
+        .map(|(i, f)| format!("{} = {f}", (b'A' + i as u8) as char))
+        .collect();
+    let _ = writeln!(
+        md,
+        "### Across the design box\n\nThe conditions set the calibrated parameters ({}; coded ±1 = the calibration's bounds). Each model is fitted to every condition; its angle differences, simulated − observed, are fitted over the coded design: the intercept is the offset at the box's centre, the main effects its slopes, the squares its curvature (° ± standard error; p in brackets).\n",
+        letters.join(", ")
+    );
+    let terms: Vec<String> = first
+        .fit
+        .as_ref()
+        .map(|f| f.coefficients.iter().map(|k| k.term.clone()).collect())
+        .unwrap_or_default();
+    let mut header = vec!["model".to_owned(), "mean".to_owned(), "RMS".to_owned()];
+    header.extend(terms.iter().cloned());
+    header.push("residual sd".to_owned());
+    let mut table = Table::new(header);
+    for g in &d.design_gap {
+        let mut row =
+            vec![g.model.clone(), format!("{:+.2}", g.mean_deg), format!("{:.2}", g.rms_deg)];
+        for t in &terms {
+            let k = g.fit.as_ref().and_then(|f| f.coefficients.iter().find(|k| &k.term == t));
+            row.push(k.map_or("–".into(), |k| {
+                format!("{:+.2} ± {:.2} ({})", k.estimate, k.std_error, opt(k.p, 3))
+            }));
+        }
+        row.push(g.fit.as_ref().map_or("–".into(), |f| format!("{:.2}", f.residual_sd_deg)));
+        table.row(row);
+    }
+    md.push_str(&table.render());
+    let _ = writeln!(md);
+    md
 }
 
 fn fmt_map(m: &std::collections::BTreeMap<String, f64>) -> String {
