@@ -525,6 +525,11 @@ pub struct Budget {
     pub refit_in_box: BTreeMap<String, f64>,
     /// … and over their design range.
     pub refit: BTreeMap<String, f64>,
+    /// Standard errors of `refit` (actual units; see [`fit::standard_errors`]), where the
+    /// information matrix could be inverted.
+    pub refit_standard_errors: BTreeMap<String, f64>,
+    /// The refitted parameters the data determine (see [`EffectResult::determined_parameters`]).
+    pub refit_determined: Vec<String>,
     /// The model-form test: χ², degrees of freedom, p value from the χ² distribution.
     pub model_form_test: (f64, usize, f64),
     /// Its p value by the simulation bootstrap, and the replicates behind it (the p value the
@@ -578,6 +583,12 @@ pub struct EffectResult {
     pub name: String,
     /// Fitted parameters (actual units), the calibrated ones included.
     pub parameters: BTreeMap<String, f64>,
+    /// Standard errors of `parameters` (actual units), where the information matrix could be
+    /// inverted: a refitted calibrated value is a corrected calibration only within them.
+    pub standard_errors: BTreeMap<String, f64>,
+    /// The parameters the data determine: coded standard error below
+    /// [`fit::DETERMINED_SE`] (two of them inside half the designed range).
+    pub determined_parameters: Vec<String>,
     /// Held-out score S (lower is better); `None` with one condition.
     pub score: Option<f64>,
     /// Gap on the fitted conditions without the effect (RMS in observation uncertainties).
@@ -717,9 +728,46 @@ fn parameters(setup: &Setup, plan: &Plan, model: usize, x: &[f64]) -> BTreeMap<S
     out
 }
 
+/// The standard errors of a plan model's parameters in actual units, by name (the coded error
+/// times the coded-to-actual slope, which is linear for calibrated parameters and effects).
+fn parameter_errors(
+    setup: &Setup,
+    plan: &Plan,
+    model: usize,
+    coded: &[Option<f64>],
+) -> BTreeMap<String, f64> {
+    let m = &plan.models[model];
+    let k = if m.calibrated { setup.free.len() } else { 0 };
+    let mut out = BTreeMap::new();
+    for (j, name) in m.factor_names(setup).iter().enumerate() {
+        let Some(se) = coded.get(j).copied().flatten() else { continue };
+        let slope = if j < k {
+            let c = &setup.config.calibrated[setup.free[j]];
+            0.5 * (c.actual(1.0) - c.actual(-1.0))
+        } else if let Some(e) = m.effect.map(|i| &setup.effects[i]) {
+            0.5 * (e.actual(1.0) - e.actual(-1.0))
+        } else {
+            1.0
+        };
+        out.insert(name.clone(), se * slope.abs());
+    }
+    out
+}
+
+/// Names of the parameters whose coded standard error is below [`fit::DETERMINED_SE`].
+fn determined_names(names: &[String], coded: &[Option<f64>]) -> Vec<String> {
+    names
+        .iter()
+        .zip(coded)
+        .filter(|(_, se)| se.is_some_and(|v| v < fit::DETERMINED_SE))
+        .map(|(n, _)| n.clone())
+        .collect()
+}
+
 fn effect_result(
     name: String,
     params: BTreeMap<String, f64>,
+    (standard_errors, determined_parameters): (BTreeMap<String, f64>, Vec<String>),
     null: &Assessment,
     a: &Assessment,
     parameters_fitted: usize,
@@ -729,6 +777,8 @@ fn effect_result(
     EffectResult {
         name,
         parameters: params,
+        standard_errors,
+        determined_parameters,
         score: a.score,
         gap_before: fit::gap_of(&null.fit.residuals),
         gap_after: fit::gap_of(&a.fit.residuals),
@@ -889,6 +939,8 @@ pub fn diagnose(
         stochastic,
         refit_in_box: refit_params(&in_box.x),
         refit: refit_params(&design.x),
+        refit_standard_errors: parameter_errors(setup, plan, 0, &design.std_errors),
+        refit_determined: determined_names(&setup.free_names(), &design.std_errors),
         model_form_test,
         model_form_bootstrap: calibration.as_ref().map(|c| (c.in_sample_p, c.replicates)),
         seed_correlation: surfaces
@@ -908,6 +960,13 @@ pub fn diagnose(
             effect_result(
                 plan.models[i].name.clone(),
                 parameters(setup, plan, i, &assessments[i].fit.x),
+                (
+                    parameter_errors(setup, plan, i, &assessments[i].fit.std_errors),
+                    determined_names(
+                        &plan.models[i].factor_names(setup),
+                        &assessments[i].fit.std_errors,
+                    ),
+                ),
                 before,
                 &assessments[i],
                 models[i].parameters(),
@@ -924,6 +983,7 @@ pub fn diagnose(
         let model = Additive::new(setup, plan, surfaces, a, b);
         let assessed = fit::assess(&model, &targets);
         let mut params = BTreeMap::new();
+        let mut errors = BTreeMap::new();
         let names_a = plan.models[a].factor_names(setup);
         let mut names = names_a.clone();
         for n in plan.models[b].factor_names(setup) {
@@ -933,16 +993,29 @@ pub fn diagnose(
         }
         for (j, n) in names.iter().enumerate() {
             let v = assessed.fit.x[j];
-            let actual = if let Some(k) = setup.free_names().iter().position(|f| f == n) {
-                setup.calibrated_actual(k, v)
-            } else {
-                let m = if names_a.contains(n) { a } else { b };
-                plan.models[m].effect.map_or(v, |e| setup.effects[e].actual(v))
+            let to_actual = |v: f64| {
+                if let Some(k) = setup.free_names().iter().position(|f| f == n) {
+                    setup.calibrated_actual(k, v)
+                } else {
+                    let m = if names_a.contains(n) { a } else { b };
+                    plan.models[m].effect.map_or(v, |e| setup.effects[e].actual(v))
+                }
             };
-            params.insert(n.clone(), actual);
+            params.insert(n.clone(), to_actual(v));
+            if let Some(se) = assessed.fit.std_errors.get(j).copied().flatten() {
+                errors.insert(n.clone(), se * 0.5 * (to_actual(1.0) - to_actual(-1.0)).abs());
+            }
         }
+        let determined = determined_names(&names, &assessed.fit.std_errors);
         let name = format!("{} + {}", plan.models[a].name, plan.models[b].name);
-        effect_result(name, params, &assessments[0], &assessed, model.parameters())
+        effect_result(
+            name,
+            params,
+            (errors, determined),
+            &assessments[0],
+            &assessed,
+            model.parameters(),
+        )
     });
     let top_effect = ranking.named.map(|i| plan.models[i].name.clone());
     let not_separated: Vec<String> =

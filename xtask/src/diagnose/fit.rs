@@ -158,7 +158,14 @@ pub struct Fit {
     pub chi2: f64,
     /// The residuals at the fit.
     pub residuals: Vec<Residual>,
+    /// Standard error of each coded parameter (see [`standard_errors`]); `None` where the
+    /// information matrix cannot be inverted.
+    pub std_errors: Vec<Option<f64>>,
 }
+
+/// A coded standard error below this is a parameter the data determine: two standard errors
+/// are within half the designed range, so the data, not the box or the ridge, place it.
+pub const DETERMINED_SE: f64 = 0.5;
 
 /// Residuals of `model` at `x` on `targets` (targets without a prediction are skipped).
 pub fn residuals(model: &dyn Model, x: &[f64], targets: &[Target]) -> Vec<Residual> {
@@ -213,7 +220,7 @@ pub fn fit(model: &dyn Model, targets: &[Target], bounds: Option<(&[f64], &[f64]
         .collect();
     if p == 0 {
         let r = residuals(model, &[], targets);
-        return Fit { x: Vec::new(), chi2: chi2_of(&r), residuals: r };
+        return Fit { x: Vec::new(), chi2: chi2_of(&r), residuals: r, std_errors: Vec::new() };
     }
     // Grid start: 41, 21², 11³ … points.
     let per_axis = match p {
@@ -260,7 +267,64 @@ pub fn fit(model: &dyn Model, targets: &[Target], bounds: Option<(&[f64], &[f64]
     );
     let x = if value <= best_value { ws.best().to_vec() } else { best };
     let r = residuals(model, &x, targets);
-    Fit { x, chi2: chi2_of(&r), residuals: r }
+    let std_errors = standard_errors(model, &x, targets, &weights);
+    Fit { x, chi2: chi2_of(&r), residuals: r, std_errors }
+}
+
+/// Standard errors of the coded parameters at the fit `x`: the square roots of the diagonal of
+///
+/// ```text
+/// C = s² (JᵀWJ + λI)⁻¹,   s² = max(1, Σ wᵢ rᵢ² / (n − p))  (n > p; else s² = 1)
+/// ```
+///
+/// with J the Jacobian of the predictions (central differences, step 1e-4 coded: the
+/// surrogates are polynomials), W the fit's fixed weights and λ = [`RIDGE`], which is the
+/// objective's own curvature: the ridge acts as a prior of sd 1/√λ = 10 coded units, so a
+/// parameter the data do not constrain gets a standard error near 10, not a singular matrix.
+/// s² (the Birge ratio) widens the errors when the model does not fit its data to within their
+/// uncertainties, as a misfit means the uncertainties understate the scatter about the model.
+/// A parameter at the box's edge keeps its local curvature's error (the bound is not part of
+/// it).
+pub fn standard_errors(
+    model: &dyn Model,
+    x: &[f64],
+    targets: &[Target],
+    weights: &[f64],
+) -> Vec<Option<f64>> {
+    let p = x.len();
+    let h = 1e-4;
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut chi2 = 0.0;
+    for (t, &w) in targets.iter().zip(weights) {
+        let Some(mean) = model.predict_mean(t.condition, t.observable, x) else { continue };
+        chi2 += w * (t.value - mean).powi(2);
+        let mut row = Vec::with_capacity(p);
+        for j in 0..p {
+            let (mut up, mut down) = (x.to_vec(), x.to_vec());
+            up[j] += h;
+            down[j] -= h;
+            let d = match (
+                model.predict_mean(t.condition, t.observable, &up),
+                model.predict_mean(t.condition, t.observable, &down),
+            ) {
+                (Some(a), Some(b)) => (a - b) / (2.0 * h),
+                _ => 0.0,
+            };
+            row.push(d * w.sqrt());
+        }
+        rows.push(row);
+    }
+    let n = rows.len();
+    let jacobian = nalgebra::DMatrix::from_fn(n, p, |i, j| rows[i][j]);
+    let information =
+        jacobian.transpose() * &jacobian + nalgebra::DMatrix::<f64>::identity(p, p) * RIDGE;
+    let birge = if n > p { (chi2 / (n - p) as f64).max(1.0) } else { 1.0 };
+    match information.try_inverse() {
+        Some(c) => {
+            (0..p).map(|j| Some((birge * c[(j, j)]).sqrt()).filter(|v| v.is_finite())).collect()
+        }
+        None => vec![None; p],
+    }
 }
 
 /// χ² of residuals in combined uncertainties.
@@ -546,6 +610,59 @@ mod tests {
         out
     }
 
+    /// The analytic null model is linear in θ, so its standard error has a closed form:
+    /// s²/(Σ slope²·w + λ) with w = 1/(σ² + v) = 1/(0.01 + 0.01); and over fresh noise the
+    /// truth θ = 0.3 lies within two standard errors of the fit in about 95 % of data sets
+    /// (more, as the weights count the surrogate's variance that this noise does not have):
+    /// 300 sets, at least 90 % (the binomial sd of a 95 % share over 300 is 1.3 %).
+    #[test]
+    fn standard_errors_match_the_linear_closed_form_and_cover_the_truth() {
+        let model = Analytic { effect: None };
+        let t = targets(None, 3);
+        let f = fit(&model, &t, None);
+        let w = 1.0 / (0.1f64.powi(2) + 0.01);
+        let slopes: f64 = (0..3)
+            .flat_map(|c| (0..2).map(move |o| base(c, o, 1.0) - base(c, o, 0.0)))
+            .map(|s| s * s)
+            .sum();
+        let chi2: f64 = t
+            .iter()
+            .map(|x| {
+                w * (x.value - model.predict_mean(x.condition, x.observable, &f.x).unwrap()).powi(2)
+            })
+            .sum();
+        let birge = (chi2 / 5.0).max(1.0);
+        let expected = (birge / (slopes * w + RIDGE)).sqrt();
+        let se = f.std_errors[0].expect("a determined parameter");
+        assert!((se - expected).abs() < 1e-6 * expected, "{se} against {expected}");
+        let covered = (0..300u64)
+            .filter(|&seed| {
+                let f = fit(&model, &targets(None, 1000 + seed), None);
+                (f.x[0] - 0.3).abs() <= 2.0 * f.std_errors[0].unwrap()
+            })
+            .count();
+        assert!(covered >= 270, "{covered} of 300");
+        // A parameter the data cannot see gets the ridge's prior sd, 1/√λ = 10 (widened by
+        // the misfit's Birge ratio), never a determined one.
+        struct Blind;
+        impl Model for Blind {
+            fn parameters(&self) -> usize {
+                1
+            }
+            fn penalty(&self) -> usize {
+                1
+            }
+            fn predict(&self, _: usize, _: Observable, _: &[f64]) -> Option<(f64, f64)> {
+                Some((1.0, 0.0))
+            }
+            fn origin(&self) -> Vec<f64> {
+                vec![0.0]
+            }
+        }
+        let blind = fit(&Blind, &t, None).std_errors[0].unwrap();
+        assert!(blind >= 10.0 - 1e-9, "{blind}");
+    }
+
     /// The χ² test's p value of the analytic null model (one parameter).
     fn chi2_p(a: &[Assessment]) -> f64 {
         model_form_test(&a[0], 1).2
@@ -624,7 +741,12 @@ mod tests {
             sigma_total: 1.0,
         };
         Assessment {
-            fit: Fit { x: vec![0.0; p], chi2, residuals: vec![residual; n] },
+            fit: Fit {
+                x: vec![0.0; p],
+                chi2,
+                residuals: vec![residual; n],
+                std_errors: vec![None; p],
+            },
             held_out: Some(Vec::new()),
             score: Some(score),
             penalty_parameters: p,

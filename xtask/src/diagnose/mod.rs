@@ -18,7 +18,8 @@
 //!   [`design_gap`]: where it lies across a design box, when the conditions are a design's runs;
 //! - [`report`]: `report.md`, `summary.json`, `designs.csv`, plots;
 //! - [`run`]: one observations file end to end; [`selftest`]: synthetic tests with a known
-//!   effect; [`synthetic`]: simulated piles written as observations.
+//!   effect, and [`recovery`] of the values it refits; [`synthetic`]: simulated piles written
+//!   as observations.
 
 pub mod analysis;
 pub mod bootstrap;
@@ -31,6 +32,7 @@ pub mod fit;
 pub mod mock;
 pub mod observations;
 pub mod pipeline;
+pub mod recovery;
 pub mod report;
 pub mod run;
 pub mod selftest;

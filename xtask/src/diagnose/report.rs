@@ -27,7 +27,15 @@ const EFFECT_COLUMNS: [&str; 6] = [
 ];
 
 fn effect_row(table: &mut Table, e: &EffectResult) {
-    let params: Vec<String> = e.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
+    let params: Vec<String> = e
+        .parameters
+        .iter()
+        .map(|(k, v)| {
+            let se = e.standard_errors.get(k).map_or(String::new(), |s| format!(" ± {s:.2e}"));
+            let free = if e.determined_parameters.contains(k) { "" } else { " (not determined)" };
+            format!("{k} = {v:.4}{se}{free}")
+        })
+        .collect();
     table.row([
         format!("{}{}", e.name, if e.determined { "" } else { " (undetermined)" }),
         params.join(", "),
@@ -108,7 +116,7 @@ pub fn write(
             .collect::<Vec<_>>()
             .join(", "),
         fmt_map(&b.refit_in_box),
-        fmt_map(&b.refit)
+        fmt_errors(&b.refit, &b.refit_standard_errors)
     );
     let mut budget = Table::new([
         "condition",
@@ -370,6 +378,24 @@ fn design_gap_markdown(d: &Diagnosis) -> String {
     md.push_str(&table.render());
     let _ = writeln!(md);
     md
+}
+
+/// `name = value ± standard error` for each entry (no error where none was computed).
+fn fmt_errors(
+    values: &std::collections::BTreeMap<String, f64>,
+    errors: &std::collections::BTreeMap<String, f64>,
+) -> String {
+    if values.is_empty() {
+        return "nothing refitted".into();
+    }
+    values
+        .iter()
+        .map(|(k, v)| match errors.get(k) {
+            Some(se) => format!("{k} = {v:.4} ± {se:.2e}"),
+            None => format!("{k} = {v:.4}"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn fmt_map(m: &std::collections::BTreeMap<String, f64>) -> String {

@@ -28,6 +28,7 @@ use super::analysis::{Surfaces, diagnose};
 use super::config::{CandidateSpec, SelftestSpec};
 use super::observations::{self, ConditionSpec, ObservationsFile};
 use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set_parameter};
+use super::recovery::{self, ParameterRecovery, RecoverySummary};
 use super::report;
 use super::run::{Options, load_config};
 use super::synthetic::{Noise, NoiseDraws, measured, only};
@@ -55,6 +56,8 @@ pub struct CaseResult {
     pub held_out_gap_after: Option<f64>,
     /// The ranking (model names, best first).
     pub ranking: Vec<String>,
+    /// Each value the true model refits against its truth ([`super::recovery`]).
+    pub recovery: Vec<ParameterRecovery>,
     /// Where the case's files are.
     pub dir: PathBuf,
 }
@@ -80,6 +83,8 @@ pub struct SelftestSummary {
     pub wall_s: f64,
     /// `quick` or `full`.
     pub size: String,
+    /// How many refitted values came back within two standard errors of their truth.
+    pub parameter_recovery: RecoverySummary,
 }
 
 struct Case {
@@ -256,6 +261,14 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
         obs.path = Some(path);
         let d = diagnose(&setup, &plan, &surfaces, &obs, jobs.jobs.len())?;
         report::write(&dir, &setup, &plan, &values, &d, &obs, 0.0)?;
+        let mut truths: std::collections::BTreeMap<String, f64> =
+            setup.free_names().into_iter().zip(case.calibrated.iter().copied()).collect();
+        if let (Some(e), Some(v)) = (case.effect.map(|e| &setup.effects[e]), case.value)
+            && let Some((name, _)) = e.kind.parameter()
+        {
+            truths.insert(name.to_owned(), v);
+        }
+        let recovery = recovery::recovered(&d, truth.as_deref(), &truths);
         let null_gap = d.effects.first().and_then(|e| e.held_out_gap_before);
         let after = match &d.top_effect {
             Some(name) => {
@@ -282,6 +295,7 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
                 r.sort_by(|a, b| a.0.total_cmp(&b.0));
                 r.into_iter().map(|(s, n)| format!("{n} {s:.0}")).collect()
             },
+            recovery,
             dir,
         });
     }
@@ -306,7 +320,9 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
         .collect();
     let median = (!shrinks.is_empty()).then(|| Data::new(shrinks).median());
     let nulls: Vec<&CaseResult> = results.iter().filter(|r| r.true_effect.is_none()).collect();
+    let parameter_recovery = recovery::summarise(results.iter().map(|r| r.recovery.as_slice()));
     let summary = SelftestSummary {
+        parameter_recovery,
         accuracy,
         median_held_out_shrink: median,
         null_cases_without_gap: (
@@ -366,6 +382,7 @@ fn write(out: &Path, s: &SelftestSummary) -> Result<()> {
         "## Confusion (rows: true effect, columns: named effect)\n\n```\n{}```\n",
         confusion_table(s)
     );
+    md.push_str(&recovery_markdown(&s.parameter_recovery));
     let _ = writeln!(md, "## Cases\n");
     let mut cases = Table::new([
         "#",
@@ -391,6 +408,33 @@ fn write(out: &Path, s: &SelftestSummary) -> Result<()> {
     md.push_str(&cases.render());
     let path = out.join("report.md");
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))
+}
+
+/// The recovery section of the self-test's report.
+fn recovery_markdown(r: &RecoverySummary) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "## Refitted parameters against their truths\n\nEvery value the true model refits (the null model's for a null case), against the value the synthetic tests were made with: recovered when within two standard errors. {} of {} ({}; target {}: {}); among the values the diagnosis called determined {} of {}.\n",
+        r.recovered.0,
+        r.recovered.1,
+        r.share.map_or("–".into(), percent),
+        percent(recovery::RECOVERY_TARGET),
+        if r.meets_target { "met" } else { "**not met**" },
+        r.determined.0,
+        r.determined.1,
+    );
+    let mut t = Table::new(["parameter", "recovered", "mean (fitted − truth)/se"]);
+    for (name, (hit, all)) in &r.by_parameter {
+        t.row([
+            name.clone(),
+            format!("{hit} of {all}"),
+            r.mean_standardised_error.get(name).map_or("–".into(), |m| format!("{m:+.2}")),
+        ]);
+    }
+    md.push_str(&t.render());
+    let _ = writeln!(md);
+    md
 }
 
 /// A share as a whole percentage, "–" when there is none (no effect cases).

@@ -93,6 +93,14 @@ pub fn run(args: Args) -> Result<()> {
             s.simulations,
             s.wall_s
         );
+        let r = &s.parameter_recovery;
+        println!(
+            "refitted values within two standard errors of their truth: {} of {} ({}; target {})",
+            r.recovered.0,
+            r.recovered.1,
+            r.share.map_or("–".into(), selftest::percent),
+            selftest::percent(crate::diagnose::recovery::RECOVERY_TARGET)
+        );
         println!("report: {}", out.join("report.md").display());
         return Ok(());
     }
