@@ -1247,18 +1247,31 @@ fn findings(
         v.dedup();
         v.into_iter().map(str::to_owned).collect()
     };
+    let refit = if setup.free.is_empty() {
+        "nothing is refitted (no calibrated parameter has a design range)".to_owned()
+    } else {
+        format!(
+            "the refit has {} calibrated parameter(s) ({})",
+            setup.free.len(),
+            setup.free_names().join(", ")
+        )
+    };
     out.push(format!(
-        "The data: {} observed value(s) at {conditions} condition(s) ({}); the refit has {} \
-         calibrated parameter(s) ({}) and each effect adds one.",
+        "The data: {} observed value(s) at {conditions} condition(s) ({}); {refit}, and each \
+         effect adds one.",
         targets.len(),
         observables.join(", "),
-        setup.free.len(),
-        setup.free_names().join(", ")
     ));
+    // With nothing to refit, the model-form residual is the gap itself.
+    let after = if setup.free.is_empty() {
+        "with nothing refitted".to_owned()
+    } else {
+        format!("after refitting {} over its design range", setup.free_names().join(", "))
+    };
     for r in &budget.rows {
         if let (Some(sim), Some(gap)) = (r.simulated, r.gap) {
             out.push(format!(
-                "At the calibrated optimum, {} at `{}`: observed {:.3} ± {:.3} {u}, simulated {:.3} ± {:.3} {u} (gap {:+.3} {u}); after refitting {} over its design range the model-form residual is {:+.3} ± {:.3} {u}{}.",
+                "At the calibrated optimum, {} at `{}`: observed {:.3} ± {:.3} {u}, simulated {:.3} ± {:.3} {u} (gap {:+.3} {u}); {after} the model-form residual is {:+.3} ± {:.3} {u}{}.",
                 r.observable.name(),
                 r.condition,
                 r.observed,
@@ -1266,7 +1279,6 @@ fn findings(
                 sim,
                 r.stochastic.unwrap_or(0.0),
                 gap,
-                setup.free_names().join(", "),
                 r.model_form.unwrap_or(f64::NAN),
                 r.combined.unwrap_or(f64::NAN),
                 if r.significant { ", significant" } else { ", within its uncertainty" },
