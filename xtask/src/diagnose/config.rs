@@ -120,7 +120,11 @@ pub struct EffectChoice {
 pub struct DesignSettings {
     /// Levels of each refitted calibrated parameter (2 or 3).
     pub calibrated_levels: usize,
-    /// Levels of each effect parameter (2: off and max; 3: off, middle, max).
+    /// Levels of each effect parameter (2: off and max; 3: off, middle, max). Two levels make
+    /// each surrogate a straight line in the effect's strength: an effect whose response bends
+    /// (cohesion raises the default's pile steeply at first and then flattens) is then fitted
+    /// at the wrong strength, as the study-table4 diagnosis showed (VALIDATION K16); take
+    /// three unless the response is known to be linear over the range.
     pub effect_levels: usize,
     /// Whether the calibrated parameters are refitted beside each effect's (a full factorial
     /// over both), or held at their optimum in the effects' designs.
