@@ -10,8 +10,8 @@ use proptest::prelude::*;
 
 use dem_verification::mutation::{mutate, mutation};
 
-use crate::calibration::config::CalibrationConfig;
 use crate::diagnose::config::DiagnoseConfig;
+use dem_calibrate::CalibrationConfig;
 
 fn data(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../data").join(relative)
@@ -26,12 +26,16 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Writes `text` next to the original (so relative paths still resolve) under a scratch name
 /// and loads it with `load`; `Ok` or `Err`, but never a panic (proptest reports a panic).
-fn try_load<T>(original: &Path, text: &str, load: impl Fn(&Path) -> anyhow::Result<T>) {
+fn try_load<T, E: Into<anyhow::Error>>(
+    original: &Path,
+    text: &str,
+    load: impl Fn(&Path) -> Result<T, E>,
+) {
     let dir = scratch(original.file_stem().and_then(|s| s.to_str()).unwrap_or("file"));
     let path = dir.join(original.file_name().expect("a file name"));
     std::fs::write(&path, text).expect("write the mutated file");
     if let Err(e) = load(&path) {
-        let shown = format!("{e:#}");
+        let shown = format!("{:#}", e.into());
         assert!(!shown.is_empty());
     }
 }
@@ -59,7 +63,7 @@ proptest! {
     fn a_mutated_observations_file_never_panics(edits in proptest::collection::vec(mutation(), 1..4)) {
         let original = data("observations/study.ron");
         let text = std::fs::read_to_string(&original).unwrap();
-        try_load(&original, &mutate(&text, &edits), crate::diagnose::observations::load);
+        try_load(&original, &mutate(&text, &edits), dem_calibrate::observations::load);
     }
 
     #[test]
@@ -72,8 +76,8 @@ proptest! {
                 let _ = data.fit(dem_stats::ModelOrder::Quadratic);
             }
         }
-        let config = CalibrationConfig::load(Path::new(crate::calibration::config::DEFAULT_CONFIG_PATH)).unwrap();
-        try_load(&data("table4.csv"), &text, |path| crate::tasks::calibrate::read_responses_for_tests(&config, path));
+        let config = CalibrationConfig::load(Path::new(crate::tasks::calibrate::DEFAULT_CONFIG_PATH)).unwrap();
+        try_load(&data("table4.csv"), &text, |path| dem_calibrate::read_responses(&config, path));
     }
 }
 

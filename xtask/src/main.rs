@@ -11,10 +11,7 @@ mod loader_fuzz;
 mod markdown;
 mod plots;
 mod pour_speed;
-mod progress;
-mod ron_file;
 mod rsm_figures;
-mod store;
 mod tasks;
 
 use clap::{Parser, Subcommand};

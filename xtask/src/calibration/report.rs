@@ -1,171 +1,50 @@
 //! What a calibration leaves behind: `report.md` for people, `summary.json` for tools, and plots.
+//!
+//! `summary.json` is the library's [`Calibration`] serialised as it is; the report and the plots
+//! also need the fitted model behind it ([`Calibration::analysis`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use serde::Serialize;
+use dem_calibrate::analysis::Analysis;
+use dem_calibrate::comparison::StudyComparison;
+use dem_calibrate::{Calibration, CalibrationConfig};
 
-use super::analysis::Analysis;
-use super::comparison::StudyComparison;
-use super::config::CalibrationConfig;
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
-use dem_stats::{AnovaRow, FitStatistics};
-
-/// One design point with its responses (a row of the study's Table 4).
-#[derive(Clone, Debug, Serialize)]
-pub struct DesignRow {
-    /// Standard order (1-based).
-    pub std_order: usize,
-    /// Randomised run order (1-based).
-    pub run_order: usize,
-    /// Coded factor values.
-    pub coded: Vec<f64>,
-    /// Actual factor values.
-    pub actual: Vec<f64>,
-    /// Angle of each repeat (degrees).
-    pub angles_deg: Vec<f64>,
-    /// Mean angle (degrees): the response.
-    pub mean_deg: f64,
-    /// Standard deviation over the repeats (degrees; 0 for one repeat).
-    pub sd_deg: f64,
-    /// Mean geometric angle from the surface spheres (degrees), when simulated.
-    pub geometric_deg: Option<f64>,
-    /// Wall time of the simulations (s); 0 when the responses were given.
-    pub wall_s: f64,
-}
-
-/// The verification simulations at the optimum (the study's Table 6).
-#[derive(Clone, Debug, Serialize)]
-pub struct Verification {
-    /// Angle of each verification pile (degrees).
-    pub angles_deg: Vec<f64>,
-    /// Their mean (degrees).
-    pub mean_deg: f64,
-    /// Their standard deviation (degrees).
-    pub sd_deg: f64,
-    /// The physical angle (degrees).
-    pub target_deg: f64,
-    /// |mean − target| / target × 100.
-    pub relative_error_percent: f64,
-    /// Pile images with the fitted lines drawn on, relative to the report's directory.
-    pub overlays: Vec<PathBuf>,
-}
-
-impl Verification {
-    /// Summarises verification angles against the target.
-    pub fn new(angles_deg: Vec<f64>, target_deg: f64, overlays: Vec<PathBuf>) -> Self {
-        let (mean_deg, sd_deg) = mean_sd(&angles_deg);
-        let relative_error_percent = 100.0 * (mean_deg - target_deg).abs() / target_deg;
-        Self { angles_deg, mean_deg, sd_deg, target_deg, relative_error_percent, overlays }
-    }
-}
-
-/// Mean and sample standard deviation (0 for fewer than two values).
-pub fn mean_sd(values: &[f64]) -> (f64, f64) {
-    let n = values.len();
-    if n == 0 {
-        return (0.0, 0.0);
-    }
-    let mean = values.iter().sum::<f64>() / n as f64;
-    let sd = if n > 1 {
-        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-    } else {
-        0.0
-    };
-    (mean, sd)
-}
-
-#[derive(Serialize)]
-struct OptimumJson<'a> {
-    actual: &'a std::collections::BTreeMap<String, f64>,
-    coded: &'a std::collections::BTreeMap<String, f64>,
-    predicted_deg: f64,
-    desirability: f64,
-    target_reachable: bool,
-    best_reachable_deg: f64,
-    reachable_range_deg: (f64, f64),
-    warnings: &'a [String],
-}
-
-#[derive(Serialize)]
-struct Summary<'a> {
-    name: &'a str,
-    profile: &'a str,
-    factors: Vec<String>,
-    design: &'a [DesignRow],
-    responses: Vec<f64>,
-    model: &'static str,
-    coefficients: std::collections::BTreeMap<String, f64>,
-    anova: &'a [AnovaRow],
-    fit: &'a FitStatistics,
-    optimum: OptimumJson<'a>,
-    verification: Option<&'a Verification>,
-    notes: &'a [String],
-    #[serde(skip_serializing_if = "Option::is_none")]
-    law: Option<&'a str>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    study_comparison: Option<&'a StudyComparison>,
-}
 
 /// Everything the report is made of.
-pub struct ReportInput<'a> {
+struct ReportInput<'a> {
     /// The configuration.
-    pub config: &'a CalibrationConfig,
-    /// The profile's name (or `responses` when the responses were given).
-    pub profile: &'a str,
-    /// The design with its responses.
-    pub design: &'a [DesignRow],
-    /// The analysis.
-    pub analysis: &'a Analysis,
-    /// The verification, when it ran.
-    pub verification: Option<&'a Verification>,
-    /// Remarks for the reader (what was skipped, what failed).
-    pub notes: &'a [String],
-    /// The contact law's whole set-up as the engine ran it (`None` when nothing was simulated).
-    pub law: Option<&'a str>,
-    /// The responses against published runs (the config's `compare_with`).
-    pub comparison: Option<&'a StudyComparison>,
+    config: &'a CalibrationConfig,
+    /// The calibration.
+    calibration: &'a Calibration,
+    /// Its fitted model.
+    analysis: &'a Analysis,
 }
 
-/// Writes `report.md`, `summary.json` and the plots into `dir`; returns the files written.
-pub fn write(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>> {
+/// Writes `summary.json`, the plots and `report.md` into `dir`; returns the files written. The
+/// calibration must carry its fitted model (one computed in this process does).
+pub fn write(
+    dir: &Path,
+    config: &CalibrationConfig,
+    calibration: &Calibration,
+) -> Result<Vec<PathBuf>> {
+    let analysis = calibration
+        .analysis
+        .as_ref()
+        .context("the calibration carries no fitted model to draw (was it read from JSON?)")?;
+    let input = ReportInput { config, calibration, analysis };
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut files = Vec::new();
-    let a = input.analysis;
-    let summary = Summary {
-        name: &input.config.name,
-        profile: input.profile,
-        factors: input.config.factor_names(),
-        design: input.design,
-        responses: input.design.iter().map(|r| r.mean_deg).collect(),
-        model: a.model.order().name(),
-        coefficients: a.coefficients(),
-        anova: a.anova(),
-        fit: a.fit(),
-        optimum: OptimumJson {
-            actual: &a.optimum.actual,
-            coded: &a.optimum.coded,
-            predicted_deg: a.optimum.predicted_deg,
-            desirability: a.optimum.desirability,
-            target_reachable: a.optimum.target_reachable,
-            best_reachable_deg: a.optimum.best_reachable_deg,
-            reachable_range_deg: a.optimum.reachable_range_deg,
-            warnings: &a.optimum.warnings,
-        },
-        verification: input.verification,
-        notes: input.notes,
-        law: input.law,
-        study_comparison: input.comparison,
-    };
     let json = dir.join("summary.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&summary)?)
+    std::fs::write(&json, serde_json::to_string_pretty(calibration)?)
         .with_context(|| format!("writing {}", json.display()))?;
     files.push(json);
-    files.extend(write_plots(dir, input)?);
+    files.extend(write_plots(dir, &input)?);
     let md = dir.join("report.md");
-    std::fs::write(&md, markdown(input, &files)?)
+    std::fs::write(&md, markdown(&input, &files)?)
         .with_context(|| format!("writing {}", md.display()))?;
     files.push(md);
     Ok(files)
@@ -177,8 +56,12 @@ fn write_plots(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     // One-factor effects over the axial range, the others at the centre (the study's Figure 8).
     let k = config.factors.len();
-    let alpha =
-        input.design.iter().flat_map(|r| r.coded.iter()).fold(1.0_f64, |m, x| m.max(x.abs()));
+    let alpha = input
+        .calibration
+        .design
+        .iter()
+        .flat_map(|r| r.coded.iter())
+        .fold(1.0_f64, |m, x| m.max(x.abs()));
     let held = vec![0.0; k];
     let mut series = Vec::new();
     for (i, f) in config.factors.iter().enumerate() {
@@ -236,11 +119,15 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
     let config = input.config;
     let a = input.analysis;
     let mut out = String::new();
-    writeln!(out, "# Calibration report: {} ({} profile)\n", config.name, input.profile)?;
-    for note in input.notes {
+    writeln!(
+        out,
+        "# Calibration report: {} ({} profile)\n",
+        config.name, input.calibration.profile
+    )?;
+    for note in &input.calibration.notes {
         writeln!(out, "> {note}\n")?;
     }
-    if let Some(law) = input.law {
+    if let Some(law) = &input.calibration.law {
         writeln!(out, "Contact law: {law}.\n")?;
     }
     writeln!(out, "## Factors\n")?;
@@ -257,7 +144,7 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
     headers
         .extend(["angle (°)", "sd (°)", "geometric (°)", "repeats", "wall (s)"].map(str::to_owned));
     let mut design = Table::new(headers);
-    for r in input.design {
+    for r in &input.calibration.design {
         let mut cells = vec![r.std_order.to_string(), r.run_order.to_string()];
         cells.extend(r.coded.iter().map(|x| format!("{x:.3}")));
         cells.extend(r.actual.iter().map(|x| format!("{x:.4}")));
@@ -271,7 +158,7 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
         design.row(cells);
     }
     out.push_str(&design.render());
-    if let Some(c) = input.comparison {
+    if let Some(c) = &input.calibration.study_comparison {
         out.push_str(&comparison_markdown(c)?);
     }
     writeln!(
@@ -355,7 +242,7 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
         writeln!(out, "\nWarning: {w}")?;
     }
     writeln!(out, "\n## Verification at the optimum\n")?;
-    match input.verification {
+    match &input.calibration.verification {
         Some(v) => {
             let angles: Vec<String> = v.angles_deg.iter().map(|x| format!("{x:.2}")).collect();
             writeln!(
@@ -376,7 +263,7 @@ fn markdown(input: &ReportInput<'_>, files: &[PathBuf]) -> Result<String> {
         }
         None => writeln!(out, "Not run (responses were given, no simulation).")?,
     }
-    let total: f64 = input.design.iter().map(|r| r.wall_s).sum();
+    let total: f64 = input.calibration.design.iter().map(|r| r.wall_s).sum();
     writeln!(out, "\n## Run time\n\nDesign simulations: {total:.0} s wall in all.")?;
     writeln!(out, "\n## Plots\n")?;
     for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "png")) {

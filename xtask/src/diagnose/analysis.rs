@@ -32,9 +32,9 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::fit::{self, Assessment, Model, Residual, Target};
-use super::observations::{Observable, Observations};
 use super::pipeline::{PileValues, Plan, Setup};
 use super::surrogate::Surrogate;
+use dem_calibrate::observations::{Observable, Observations};
 
 /// Every job's observables, read at its condition's profile bands: `responses[job]` (empty for
 /// a job of no condition, such as a self-test's synthetic physical tests).
@@ -1339,7 +1339,7 @@ fn findings(
 mod tests {
     use super::{Surfaces, diagnose};
     use crate::diagnose::mock;
-    use crate::diagnose::observations::Observable;
+    use dem_calibrate::observations::Observable;
 
     /// A summary quantity (mean, sd, 4 repeats) in SI.
     fn summary(unit: &str, mean: f64, sd: f64) -> String {
@@ -1360,10 +1360,8 @@ mod tests {
     /// The mock setup and three conditions measured with cohesion on (`measured`).
     fn three_conditions(
         height: bool,
-    ) -> anyhow::Result<(
-        crate::diagnose::pipeline::Setup,
-        crate::diagnose::observations::Observations,
-    )> {
+    ) -> anyhow::Result<(crate::diagnose::pipeline::Setup, dem_calibrate::observations::Observations)>
+    {
         let setup = mock::setup_from(mock::CONFIG)?;
         let obs = mock::observations(&(0..3).map(|i| measured(i, height)).collect::<Vec<_>>())?;
         Ok((setup, obs))

@@ -43,9 +43,9 @@ use rand_pcg::Pcg64;
 
 use super::analysis::{Responses, Single, Surfaces};
 use super::fit::{self, Assessment, Model, Target};
-use super::observations::Observable;
 use super::pipeline::{Plan, Setup};
 use super::synthetic::normal;
+use dem_calibrate::observations::Observable;
 
 /// The jobs of one design point, and their mean response.
 struct Group {

@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
 
-use super::changes::Change;
 use super::effects::EffectKind;
-use crate::calibration::config::{MeasurementConfig, Parameter};
+use dem_calibrate::changes::Change;
+use dem_calibrate::config::{MeasurementConfig, Parameter};
 
 /// The study's diagnosis: its own observations against the quick-profile calibration.
 pub const STUDY_CONFIG_PATH: &str =
@@ -261,13 +261,13 @@ impl DiagnoseConfig {
     /// Reads and checks a configuration; errors name the file, line, column and field (a check's
     /// error at the line and column of the field it names).
     pub fn load(path: &Path) -> Result<Self> {
-        crate::ron_file::load_checked(
+        Ok(dem_calibrate::ron_file::load_checked(
             path,
             "diagnosis config",
-            &crate::ron_file::implicit_some(),
+            &dem_calibrate::ron_file::implicit_some(),
             &[],
             Self::check,
-        )
+        )?)
     }
 
     /// Checks what the types cannot.
@@ -387,8 +387,11 @@ mod tests {
         let start = text.find("    effects: [").context("no effects list")?;
         let end = start + text[start..].find("],\n").context("unclosed effects list")? + 3;
         let text = format!("{}{effects}{}", &text[..start], &text[end..]);
-        let config: DiagnoseConfig =
-            crate::ron_file::parse(&text, "study (edited)", &crate::ron_file::implicit_some())?;
+        let config: DiagnoseConfig = dem_calibrate::ron_file::parse(
+            &text,
+            "study (edited)",
+            &dem_calibrate::ron_file::implicit_some(),
+        )?;
         config.check()?;
         Ok(config)
     }

@@ -78,7 +78,7 @@ use dem_contact::{CohesionSpec, RollingLever, RollingSpec};
 use dem_integrator::scenario::{Scenario, ShapeSpec, SizeSpec};
 use serde::{Deserialize, Serialize};
 
-use super::changes::{is_film, pair_mut};
+use dem_calibrate::changes::{is_film, pair_mut};
 
 /// The kinds of effect in the library.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -586,7 +586,15 @@ fn pile_size(s: &mut Scenario, factor: f64) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnose::changes::quick_scenario as base;
+
+    /// The quick-profile base scenario (`data/calibration/quick.scenario.ron`).
+    fn base() -> Scenario {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/calibration/quick.scenario.ron");
+        match dem_integrator::scenario::LoadedScenario::from_file(std::path::Path::new(path)) {
+            Ok(l) => l.scenario,
+            Err(e) => panic!("{e}"),
+        }
+    }
 
     #[test]
     fn off_leaves_the_scenario_untouched_and_on_changes_it() -> Result<()> {

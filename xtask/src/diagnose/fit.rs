@@ -65,8 +65,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use super::observations::Observable;
 use super::synthetic::normal;
+use dem_calibrate::observations::Observable;
 
 /// Ridge weight pulling undetermined parameters to the calibrated optimum (see the module docs).
 pub const RIDGE: f64 = 0.01;

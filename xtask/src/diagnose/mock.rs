@@ -14,9 +14,9 @@ use anyhow::{Context, Result};
 
 use super::analysis::{Diagnosis, Surfaces, diagnose};
 use super::config::DiagnoseConfig;
-use super::observations::{Observations, check, parse};
 use super::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup};
 use super::run::inputs;
+use dem_calibrate::observations::{Observations, check, parse};
 
 /// The mock diagnosis: c refitted beside each of two effects, three levels each.
 pub const CONFIG: &str = r#"(
@@ -39,8 +39,11 @@ pub fn changes(i: usize) -> String {
 
 /// The mock setup from configuration text.
 pub fn setup_from(text: &str) -> Result<Setup> {
-    let config: DiagnoseConfig =
-        crate::ron_file::parse(text, "mock.ron", &crate::ron_file::implicit_some())?;
+    let config: DiagnoseConfig = dem_calibrate::ron_file::parse(
+        text,
+        "mock.ron",
+        &dem_calibrate::ron_file::implicit_some(),
+    )?;
     config.check()?;
     Setup::new(config, Path::new(CONFIG_PATH))
 }
@@ -115,7 +118,7 @@ pub fn observations(conditions: &[(usize, Vec<(&str, String)>)]) -> Result<Obser
         ));
     }
     text.push_str("])\n");
-    check(&parse(&text, "mock-observations.ron")?, Path::new("."))
+    Ok(check(&parse(&text, "mock-observations.ron")?, Path::new("."))?)
 }
 
 /// Plans the diagnosis of `obs` and "simulates" every job by the formula: the plan, the number

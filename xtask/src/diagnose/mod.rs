@@ -3,10 +3,11 @@
 //! it shrinks once that effect is added, scored on conditions the fit did not see.
 //!
 //! The layers, each in its module:
-//! - [`observations`]: the observations file (physical tests: conditions and what was measured,
-//!   with units) and [`units`];
-//! - [`changes`]: what a condition changes in the base scenario (named changes and any field by
-//!   its path);
+//! - `dem_calibrate::observations`: the observations file (physical tests: conditions and what
+//!   was measured, with units, `dem_calibrate::units`), shared with the calibration's comparison
+//!   with published runs, which is why it lives in the library;
+//! - `dem_calibrate::changes`: what a condition changes in the base scenario (named changes and
+//!   any field by its path);
 //! - [`effects`]: the library of candidate unmodelled effects;
 //! - [`config`]: the diagnosis configuration;
 //! - [`pipeline`]: the models, their designed simulations per condition, running and measuring
@@ -21,17 +22,14 @@
 
 pub mod analysis;
 pub mod bootstrap;
-pub mod changes;
 pub mod config;
 pub mod effects;
 pub mod fit;
 #[cfg(test)]
 pub mod mock;
-pub mod observations;
 pub mod pipeline;
 pub mod report;
 pub mod run;
 pub mod selftest;
 pub mod surrogate;
 pub mod synthetic;
-pub mod units;

@@ -18,13 +18,13 @@ use anyhow::{Context, Result, bail};
 use dem_integrator::scenario::{RunResult, Scenario, ShapeSpec};
 use serde::{Deserialize, Serialize};
 
-use super::changes::{Change, apply_all, pair_mut};
 use super::config::{Calibrated, DiagnoseConfig};
 use super::effects::{Effect, Targets};
-use super::observations::{Observable, band_means};
-use crate::calibration::config::{MeasurementConfig, Parameter};
-use crate::calibration::simulate::{self, PileJob};
-use crate::store::Store;
+use dem_calibrate::Store;
+use dem_calibrate::changes::{Change, apply_all, pair_mut};
+use dem_calibrate::config::{MeasurementConfig, Parameter};
+use dem_calibrate::observations::{Observable, band_means};
+use dem_calibrate::simulate::{self, PileJob};
 
 /// A diagnosis set up against its base scenario.
 pub struct Setup {
@@ -127,7 +127,7 @@ impl Setup {
 
     /// A condition's scenario (its changes applied to the base).
     pub fn condition_scenario(&self, name: &str, changes: &[Change]) -> Result<Scenario> {
-        apply_all(&self.base, changes, name)
+        Ok(apply_all(&self.base, changes, name)?)
     }
 }
 
@@ -495,10 +495,8 @@ impl PileValues {
                 values.geometric_angle = outcome.geometric_angle_deg.map(f64::to_radians);
                 values.blocked = outcome.blocked;
             }
-            Err(e) if e.downcast_ref::<simulate::Unmeasurable>().is_some() => {
-                values.unmeasured = Some(format!("{e:#}"));
-            }
-            Err(e) => return Err(e),
+            Err(dem_calibrate::Error::Unmeasurable(why)) => values.unmeasured = Some(why),
+            Err(e) => return Err(e.into()),
         }
         Ok(values)
     }
@@ -578,7 +576,7 @@ pub fn run_and_measure(
         .num_threads(workers.max(1))
         .build()
         .context("starting the measurement workers")?;
-    let bar = crate::progress::Meter::new(
+    let bar = dem_calibrate::progress::Meter::new(
         "measure",
         "piles measured",
         jobs.len() as u64,

@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use super::analysis::{Diagnosis, EffectResult};
-use super::observations::{Observable, Observations};
 use super::pipeline::{PileValues, Plan, Setup};
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
+use dem_calibrate::observations::{Observable, Observations};
 
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.filter(|x| x.is_finite()).map_or("–".into(), |x| format!("{x:.digits$}"))

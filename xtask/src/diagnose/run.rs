@@ -7,10 +7,10 @@ use anyhow::{Context, Result, bail};
 
 use super::analysis::{Diagnosis, Surfaces, diagnose};
 use super::config::DiagnoseConfig;
-use super::observations::{self, Observable, Observations};
 use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure};
 use super::report;
-use crate::store::Store;
+use dem_calibrate::Store;
+use dem_calibrate::observations::{self, Observable, Observations};
 
 /// Where and how to run.
 #[derive(Clone, Debug)]
@@ -33,14 +33,10 @@ pub fn load_config(options: &Options) -> Result<DiagnoseConfig> {
     if let Some(path) = &options.calibration {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading the calibration summary {}", path.display()))?;
-        let summary: serde_json::Value =
-            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-        let actual = &summary["optimum"]["actual"];
-        if !actual.is_object() {
-            bail!("{}: no optimum.actual (is it a calibrate summary.json?)", path.display());
-        }
+        let summary: dem_calibrate::Calibration = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a calibrate summary.json", path.display()))?;
         for c in &mut config.calibrated {
-            let Some(v) = actual[&c.name].as_f64() else {
+            let Some(&v) = summary.optimum.actual.get(&c.name) else {
                 bail!(
                     "{}: the optimum has no factor `{}` (the configuration's calibrated name)",
                     path.display(),
@@ -142,7 +138,7 @@ pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
 mod tests {
     use super::*;
     use crate::diagnose::mock;
-    use crate::diagnose::observations::{check, parse};
+    use dem_calibrate::observations::{check, parse};
 
     fn observations(changes: &str) -> Result<Observations> {
         let text = format!(

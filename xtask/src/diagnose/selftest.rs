@@ -26,13 +26,13 @@ use statrs::statistics::{Data, OrderStatistics};
 
 use super::analysis::{Surfaces, diagnose};
 use super::config::{CandidateSpec, SelftestSpec};
-use super::observations::{self, ConditionSpec, ObservationsFile};
 use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set_parameter};
 use super::report;
 use super::run::{Options, load_config};
 use super::synthetic::{Noise, NoiseDraws, measured, only};
 use crate::markdown::Table;
-use crate::store::Store;
+use dem_calibrate::Store;
+use dem_calibrate::observations::{self, ConditionSpec, ObservationsFile};
 
 /// One self-test case.
 #[derive(Clone, Debug, Serialize)]

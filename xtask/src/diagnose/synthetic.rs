@@ -13,9 +13,9 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
 use super::config::MeasuredQuantity;
-use super::observations::{Measured, Profile, Quantity};
 use super::pipeline::PileValues;
-use super::units::Dimension;
+use dem_calibrate::observations::{Measured, Profile, Quantity};
+use dem_calibrate::units::Dimension;
 
 /// Measurement noise: one standard deviation per value (SI).
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -1,15 +1,13 @@
-//! Where simulations run: the executor seam between a pipeline (calibrate, diagnose) and the
-//! machines (issue #9).
+//! Where simulations run, from the command line: `--executor local|slurm` and the Slurm options
+//! build a [`dem_calibrate::JobRunner`] (issue #9).
 //!
-//! A pipeline hands a list of [`PileJob`]s to [`run_jobs`] and gets their engine results back, in
-//! job order, from the result store. How they ran is the executor's business:
-//! - [`Executor::Local`] (the default): parallel workers on this machine
-//!   ([`crate::calibration::simulate::run_all`]).
-//! - [`Executor::Slurm`]: each pending job becomes a scenario file under a shared working directory,
-//!   all of them one Slurm job array whose tasks run this project's own binary
+//! - `local` (the default) is the library's [`LocalWorkers`]: parallel workers on this machine.
+//! - `slurm` is [`SlurmExecutor`]: each pending job becomes a scenario file under a shared working
+//!   directory, all of them one Slurm job array whose tasks run this project's own binary
 //!   (`xtask run <scenario.ron> --threads <cpus> --out <dir>`); the orchestrator follows the array
 //!   with `squeue` (and `sacct`/`scontrol` for tasks that left the queue), resubmits a failed or
-//!   timed-out task once, and moves finished results into the same store local runs use.
+//!   timed-out task once, and moves finished results into the same store local runs use. It stays
+//!   in xtask because its tasks run the xtask binary and its job template ships with it.
 //!
 //! Both keep the store's contract (a result under the key of its scenario), so a calibration can
 //! start on a cluster and finish locally, or the reverse.
@@ -20,10 +18,7 @@ mod template;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use dem_integrator::scenario::RunResult;
-
-use crate::calibration::simulate::{self, PileJob};
-use crate::store::Store;
+use dem_calibrate::{JobRunner, LocalWorkers};
 
 pub use slurm::{SlurmExecutor, SlurmOptions};
 
@@ -97,24 +92,12 @@ pub enum ExecutorKind {
     Slurm,
 }
 
-/// A configured executor.
-#[derive(Debug)]
-pub enum Executor {
-    /// Parallel simulations on this machine.
-    Local {
-        /// Simulations run at once (one thread each).
-        workers: usize,
-    },
-    /// A Slurm cluster.
-    Slurm(SlurmExecutor),
-}
-
 impl ExecutorArgs {
-    /// Builds the executor these flags describe. `workers` is the local parallelism;
+    /// Builds the runner these flags describe. `workers` is the local parallelism;
     /// `default_workdir` the Slurm working directory when `--workdir` is absent. Checks what can
     /// be checked before any simulation: the template parses, the working directory is
     /// writable, the binary exists, the Slurm options are well formed.
-    pub fn build(&self, workers: usize, default_workdir: &Path) -> Result<Executor> {
+    pub fn build(&self, workers: usize, default_workdir: &Path) -> Result<Box<dyn JobRunner>> {
         let slurm_only = [
             ("--partition", self.partition.is_some()),
             ("--time", self.time.is_some()),
@@ -131,7 +114,7 @@ impl ExecutorArgs {
                 if !given.is_empty() {
                     bail!("{} only apply to --executor slurm", given.join(", "));
                 }
-                Ok(Executor::Local { workers: workers.max(1) })
+                Ok(Box::new(LocalWorkers::new(workers)))
             }
             ExecutorKind::Slurm => {
                 if self.cpus_per_task == 0 {
@@ -167,40 +150,8 @@ impl ExecutorArgs {
                     dry_run: self.dry_run,
                     poll_interval: std::time::Duration::from_secs_f64(self.poll_interval),
                 };
-                Ok(Executor::Slurm(SlurmExecutor::new(&workdir, template, options)?))
+                Ok(Box::new(SlurmExecutor::new(&workdir, template, options)?))
             }
         }
-    }
-}
-
-impl Executor {
-    /// `--fresh`: forgets what the executor keeps besides the store (Slurm: cancels the open
-    /// arrays of an earlier run and clears the working directory's simulations).
-    pub fn forget(&self) -> Result<()> {
-        match self {
-            Executor::Local { .. } => Ok(()),
-            Executor::Slurm(s) => s.forget(),
-        }
-    }
-
-    /// A line for the start of a run: where the simulations go.
-    pub fn describe(&self) -> String {
-        match self {
-            Executor::Local { workers } => format!("{workers} in parallel on this machine"),
-            Executor::Slurm(s) => format!("as Slurm job arrays from {}", s.workdir().display()),
-        }
-    }
-}
-
-/// Runs the `jobs` not yet in the store on `executor` and returns every job's result in job order;
-/// `None` after a dry run (the job script and sbatch command printed, nothing submitted).
-pub fn run_jobs(
-    store: &Store,
-    jobs: &[PileJob],
-    executor: &Executor,
-) -> Result<Option<Vec<RunResult>>> {
-    match executor {
-        Executor::Local { workers } => simulate::run_all(store, jobs, *workers).map(Some),
-        Executor::Slurm(slurm) => slurm.run(store, jobs),
     }
 }

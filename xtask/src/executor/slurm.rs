@@ -23,8 +23,8 @@ use dem_integrator::scenario::RunResult;
 use serde::{Deserialize, Serialize};
 
 use super::template::{Template, shell_quote};
-use crate::calibration::simulate::{self, PileJob};
-use crate::store::Store;
+use dem_calibrate::simulate::{self, PileJob};
+use dem_calibrate::{JobRunner, Store};
 
 /// How the tasks are submitted.
 #[derive(Debug, Clone)]
@@ -217,7 +217,7 @@ impl SlurmExecutor {
 
     /// Forgets the working directory's simulations (`--fresh`): cancels the open arrays of an
     /// earlier run and removes their task directories and the record.
-    pub fn forget(&self) -> Result<()> {
+    fn forget_submissions(&self) -> Result<()> {
         let record = self.load_record()?;
         let open: Vec<u64> = record
             .submissions
@@ -236,8 +236,8 @@ impl SlurmExecutor {
         Ok(())
     }
 
-    /// Runs the jobs not in the store; see [`super::run_jobs`].
-    pub fn run(&self, store: &Store, jobs: &[PileJob]) -> Result<Option<Vec<RunResult>>> {
+    /// Runs the jobs not in the store; see [`JobRunner::run`].
+    fn run_batch(&self, store: &Store, jobs: &[PileJob]) -> Result<Option<Vec<RunResult>>> {
         // The pending simulations, each once, in the pipeline's order.
         let mut seen = BTreeSet::new();
         let pending: Vec<&PileJob> = jobs
@@ -454,7 +454,7 @@ impl SlurmExecutor {
             );
         }
 
-        let bar = crate::progress::Meter::new(
+        let bar = dem_calibrate::progress::Meter::new(
             "slurm",
             "simulations done",
             total as u64,
@@ -599,7 +599,7 @@ impl SlurmExecutor {
             );
             bar.set_message(counts.clone());
             bar.set_position(d as u64);
-            if !crate::progress::on_terminal() && counts != last_counts {
+            if !dem_calibrate::progress::on_terminal() && counts != last_counts {
                 eprintln!("slurm: {counts} [{:.0} s]", started.elapsed().as_secs_f64());
             }
             last_counts = counts;
@@ -642,6 +642,26 @@ impl SlurmExecutor {
             self.save_record(record)?;
         }
         Ok(())
+    }
+}
+
+/// The Slurm executor as the pipelines see it. Its errors (anyhow, with their context) travel
+/// through the library as [`dem_calibrate::Error::Runner`], their chain whole.
+impl JobRunner for SlurmExecutor {
+    fn run(
+        &self,
+        store: &Store,
+        jobs: &[PileJob],
+    ) -> dem_calibrate::Result<Option<Vec<RunResult>>> {
+        self.run_batch(store, jobs).map_err(|e| dem_calibrate::Error::Runner(e.into()))
+    }
+
+    fn describe(&self) -> String {
+        format!("as Slurm job arrays from {}", self.workdir().display())
+    }
+
+    fn forget(&self) -> dem_calibrate::Result<()> {
+        self.forget_submissions().map_err(|e| dem_calibrate::Error::Runner(e.into()))
     }
 }
 

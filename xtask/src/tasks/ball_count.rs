@@ -17,12 +17,12 @@ use anyhow::{Context, Result, bail};
 use dem_integrator::scenario::ShapeSpec;
 use serde::Serialize;
 
-use crate::calibration::config::MeasurementConfig;
-use crate::calibration::report::mean_sd;
-use crate::calibration::simulate::{self, BaseScenario};
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
-use crate::store::Store;
+use dem_calibrate::Store;
+use dem_calibrate::config::MeasurementConfig;
+use dem_calibrate::simulate::{self, BaseScenario};
+use dem_calibrate::summary::mean_sd;
 
 /// Command-line arguments of `cargo xtask ball-count`.
 #[derive(clap::Args, Debug)]
@@ -124,7 +124,7 @@ pub fn run(args: Args) -> Result<()> {
             let result = match result {
                 Ok(r) => r,
                 Err(e) => {
-                    failures.push(format!("{}: {e:#}", job.label));
+                    failures.push(format!("{}: {}", job.label, dem_calibrate::error::chain(e)));
                     continue;
                 }
             };
@@ -132,11 +132,11 @@ pub fn run(args: Args) -> Result<()> {
             // study; a store that cannot be read still is.
             let o = match simulate::measure(job, result, &store.dir(&job.key), &measurement, None) {
                 Ok(o) => o,
-                Err(e) if e.downcast_ref::<simulate::Unmeasurable>().is_some() => {
-                    failures.push(format!("{}: not measurable: {e:#}", job.label));
+                Err(dem_calibrate::Error::Unmeasurable(why)) => {
+                    failures.push(format!("{}: not measurable: {why}", job.label));
                     continue;
                 }
-                Err(e) => return Err(e.context(job.label.clone())),
+                Err(e) => return Err(anyhow::Error::from(e).context(job.label.clone())),
             };
             angles.push(o.image_angle_deg);
             geometric.extend(o.geometric_angle_deg);

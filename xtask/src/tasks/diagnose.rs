@@ -21,8 +21,8 @@ use crate::diagnose::config::{
 };
 use crate::diagnose::run::{self, Options};
 use crate::diagnose::selftest;
-use crate::store::Store;
 use crate::tasks::calibrate::workspace_target;
+use dem_calibrate::Store;
 
 /// Command-line arguments of `cargo xtask diagnose`.
 #[derive(clap::Args, Debug, Default)]

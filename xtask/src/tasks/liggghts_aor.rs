@@ -34,10 +34,10 @@ use dem_integrator::aor::{self, AorMeasurement, AorSettings, CaseSummary, DeckCa
 use dem_integrator::scenario::{LoadedScenario, RunOptions, run_scenario};
 use serde::{Deserialize, Serialize};
 
-use crate::calibration::simulate::{scenario_ron, write_scenario};
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
 use crate::pour_speed::{PourSpeed, Timeline, liggghts_speed, median};
+use dem_calibrate::simulate::{scenario_ron, write_scenario};
 
 /// Which of our rigs to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]

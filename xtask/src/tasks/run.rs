@@ -1,7 +1,7 @@
 //! `cargo xtask run SCENARIO.ron [--threads N] [--out DIR] [--resume]`: one scenario.
 //!
 //! Shows a progress bar (simulated time of the maximum, bodies and spheres, contacts, ETA) on a
-//! terminal and plain log lines elsewhere ([`crate::progress`]), and writes into `--out` (default
+//! terminal and plain log lines elsewhere ([`dem_calibrate::progress`]), and writes into `--out` (default
 //! `target/runs/<scenario name>`) `scenario.ron` (the scenario as run, standing alone: relative
 //! paths resolved), `result.json`, `final.csv`, VTU snapshots at the scenario's interval and
 //! `checkpoint.cbor`; `--resume` continues from the checkpoint to the same final state, bit for
@@ -20,7 +20,7 @@ use anyhow::Result;
 use dem_integrator::scenario::RunResult;
 use dem_integrator::scenario::{LoadedScenario, RunOptions, run_scenario};
 
-use crate::progress::Meter;
+use dem_calibrate::progress::Meter;
 
 /// Wall time of one sphere for one step on one core of this project's 2-core host, counted as
 /// steps run × spheres at the end, over the shipped funnel pours: the default calibration's straws
@@ -180,5 +180,5 @@ fn keep_scenario(loaded: &LoadedScenario, source: &Path, out: &Path) -> Result<(
         return Ok(());
     }
     let header = format!("// The scenario of this run, as read from {}.\n", source.display());
-    crate::calibration::simulate::write_scenario(&target, &loaded.standalone(), &header)
+    Ok(dem_calibrate::simulate::write_scenario(&target, &loaded.standalone(), &header)?)
 }

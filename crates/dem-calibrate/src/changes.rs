@@ -14,11 +14,12 @@
 //! (`rig.outlet_height` reaches into `Repose(…)`). Every segment must exist: an unknown one is an
 //! error naming the condition, the path and the fields that do exist. Values are SI.
 
-use anyhow::{Context, Result, bail};
 use dem_integrator::scenario::{
     CylinderSpec, FunnelSpec, PairSpec, RegionSpec, RigSpec, Scenario, ShapeSpec, SizeSpec,
 };
 use serde::{Deserialize, Serialize};
+
+use crate::error::{Context, Result, bail};
 
 /// One change of a test condition against the base scenario (values in SI units).
 ///
@@ -449,23 +450,13 @@ fn walk<'a>(
     }
 }
 
-/// The quick-profile base scenario (`data/calibration/quick.scenario.ron`), for the tests of
-/// the change and effect layers.
-#[cfg(test)]
-pub(crate) fn quick_scenario() -> Scenario {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/calibration/quick.scenario.ron");
-    match dem_integrator::scenario::LoadedScenario::from_file(std::path::Path::new(path)) {
-        Ok(l) => l.scenario,
-        Err(e) => panic!("{e}"),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::full;
 
     fn base() -> Scenario {
-        quick_scenario()
+        crate::testing::quick_scenario()
     }
 
     fn value(text: &str) -> ron::Value {
@@ -494,20 +485,15 @@ mod tests {
     #[test]
     fn unknown_paths_and_bad_values_are_named() {
         let mut s = base();
-        let e = format!("{:#}", set_path(&mut s, "rig.outlet_heigth", &value("0.1")).unwrap_err());
+        let e = full(set_path(&mut s, "rig.outlet_heigth", &value("0.1")).unwrap_err());
         assert!(e.contains("outlet_heigth") && e.contains("outlet_height"), "{e}");
-        let e = format!(
-            "{:#}",
-            set_path(&mut s, "pairs.stalk-glass.friction", &value("1")).unwrap_err()
-        );
+        let e = full(set_path(&mut s, "pairs.stalk-glass.friction", &value("1")).unwrap_err());
         assert!(e.contains("stalk-glass"), "{e}");
-        let e =
-            format!("{:#}", set_path(&mut s, "rig.outlet_height", &value("\"high\"")).unwrap_err());
+        let e = full(set_path(&mut s, "rig.outlet_height", &value("\"high\"")).unwrap_err());
         assert!(e.contains("valid scenario"), "{e}");
-        let e = format!(
-            "{:#}",
+        let e = full(
             apply_all(&s, &[Change::Friction("stalk".into(), "glass".into(), 0.1)], "c1")
-                .unwrap_err()
+                .unwrap_err(),
         );
         assert!(e.contains("condition `c1`") && e.contains("glass"), "{e}");
     }

@@ -10,7 +10,6 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
 use dem_integrator::scenario::{LoadedScenario, RunOptions, RunResult, Scenario, run_scenario};
 use dem_repose::{
     Band, BaseChoice, GeometricOptions, MeasureOptions, PileMeasurement, PolarityChoice,
@@ -18,7 +17,8 @@ use dem_repose::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::config::{CalibrationConfig, MeasurementConfig, Parameter};
+use crate::config::{CalibrationConfig, MeasurementConfig, Parameter};
+use crate::error::{Context, Error, Result, chain, invalid};
 use crate::progress::{self, Meter};
 use crate::store::Store;
 
@@ -80,7 +80,7 @@ impl BaseScenario {
 
     /// Reads a scenario file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let loaded = LoadedScenario::from_file(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let loaded = LoadedScenario::from_file(path).map_err(|e| Error::Engine(e.to_string()))?;
         Ok(Self { loaded })
     }
 
@@ -127,7 +127,9 @@ impl BaseScenario {
 }
 
 /// The release and the engine revision that produced a stored result: part of every key, so that
-/// results of an older engine are not mistaken for this one's.
+/// results of an older engine are not mistaken for this one's. The release is the workspace's
+/// version, which this crate shares with xtask, so the keys are those xtask made before the
+/// calibration became a library.
 const ENGINE_VERSION: (&str, u32) = (env!("CARGO_PKG_VERSION"), dem_integrator::ENGINE_REVISION);
 
 /// Makes a job of a derived scenario.
@@ -186,21 +188,22 @@ pub fn simulate(
     let attempt = |scenario: &Scenario, progress: &mut (dyn FnMut(f64, f64) + Send)| {
         let text = ron::ser::to_string(scenario).context("serialising a scenario")?;
         let loaded = LoadedScenario::parse(&text, &path.display().to_string(), &out_dir)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+            .map_err(|e| Error::Engine(e.to_string()))?;
         let resume = out_dir.join("checkpoint.cbor").is_file();
         let options = RunOptions { threads, out_dir: out_dir.clone(), resume, stop_at: None };
         run_scenario(&loaded, &options, &mut |p| progress(p.time, p.max_time))
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(|e| Error::Engine(e.to_string()))
     };
     let result = match attempt(&job.scenario, progress) {
         Ok(result) => result,
         Err(first) => {
             // A blow-up (or a checkpoint from an older build) gets one more try from scratch with
             // half the step; the first error is kept in the report if that fails too.
-            eprintln!("warning: {}: {first:#}; retrying once with half the time step", job.label);
+            let first = chain(&first);
+            eprintln!("warning: {}: {first}; retrying once with half the time step", job.label);
             std::fs::remove_file(out_dir.join("checkpoint.cbor")).ok();
             attempt(&half_step(&job.scenario), progress).with_context(|| {
-                format!("failed twice, not used (first attempt: {first:#}); second attempt")
+                format!("failed twice, not used (first attempt: {first}); second attempt")
             })?
         }
     };
@@ -232,23 +235,10 @@ pub fn final_spheres(dir: &Path) -> Result<Vec<Sphere>> {
     Ok(spheres)
 }
 
-/// Why a finished pile has no image angle: the pile itself (nothing on the plate, or no view with
-/// enough edge pixels on both flanks), not the files or the settings. Callers that can go on
-/// without the angle find it with `anyhow::Error::downcast_ref`.
-#[derive(Debug)]
-pub struct Unmeasurable(pub String);
-
-impl std::fmt::Display for Unmeasurable {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for Unmeasurable {}
-
 /// Measures a settled pile: silhouettes from `azimuths` directions through dem-repose, and the
 /// geometric angle from the surface spheres. Overlays go to `overlay_dir` when given. A pile
-/// that cannot be measured fails with an [`Unmeasurable`] error.
+/// that cannot be measured fails with [`Error::Unmeasurable`] (the pile itself, not the files or
+/// the settings), which a study can report and go on without.
 pub fn measure(
     job: &PileJob,
     result: &RunResult,
@@ -275,10 +265,9 @@ pub fn measure(
     let apex = spheres.iter().map(|s| s.centre[2] + s.radius).fold(f64::NEG_INFINITY, f64::max);
     let blocked = pile.mass_in_funnel > 0.0 || apex > ceiling - 0.01;
     if spheres.is_empty() {
-        return Err(Unmeasurable("no spheres on the plate: nothing to measure".into()).into());
+        return Err(Error::Unmeasurable("no spheres on the plate: nothing to measure".into()));
     }
-    let band =
-        Band::new(m.band.0, m.band.1).map_err(|e| anyhow::anyhow!("measurement band: {e}"))?;
+    let band = Band::new(m.band.0, m.band.1).map_err(|e| invalid!("measurement band: {e}"))?;
     // The silhouette spans the pile (the renderer crops to it): the scale follows from the image
     // width, so that small piles get as many edge pixels as large ones.
     let span = spheres
@@ -307,7 +296,7 @@ pub fn measure(
     for k in 0..m.azimuths {
         let azimuth_rad = std::f64::consts::PI * k as f64 / m.azimuths as f64;
         let image = render_silhouette(&spheres, &SilhouetteOptions { azimuth_rad, ..silhouette })
-            .map_err(|e| anyhow::anyhow!("rendering azimuth {k}: {e}"))?;
+            .map_err(|e| invalid!("rendering azimuth {k}: {e}"))?;
         let image = image::DynamicImage::ImageLuma8(image);
         let measured: PileMeasurement = match measure_pile(&image, &options) {
             Ok(m) => m,
@@ -342,11 +331,10 @@ pub fn measure(
         }
     }
     if azimuth_angles_deg.is_empty() {
-        return Err(Unmeasurable(format!(
+        return Err(Error::Unmeasurable(format!(
             "no silhouette of the pile could be measured: {}",
             failures.join("; ")
-        ))
-        .into());
+        )));
     }
     let geometric = geometric_angle(
         &spheres,
@@ -372,7 +360,7 @@ pub fn measure(
 
 /// Runs `jobs` (those not in the store) on `workers` parallel simulations of one thread each, with
 /// a progress bar for the plan and one per running simulation; returns the results in job order.
-/// This is the local executor; [`crate::executor::run_jobs`] chooses between it and Slurm.
+/// This is the local runner, [`crate::runner::LocalWorkers`].
 /// Any failed simulation fails the whole call (after every other job has finished and been stored).
 pub fn run_all(store: &Store, jobs: &[PileJob], workers: usize) -> Result<Vec<RunResult>> {
     let results = run_each(store, jobs, workers);
@@ -381,17 +369,11 @@ pub fn run_all(store: &Store, jobs: &[PileJob], workers: usize) -> Result<Vec<Ru
     for (job, r) in jobs.iter().zip(results) {
         match r {
             Ok(r) => out.push(r),
-            Err(e) => failures.push(format!("{}: {e:#}", job.label)),
+            Err(e) => failures.push(format!("{}: {}", job.label, chain(&e))),
         }
     }
     if !failures.is_empty() {
-        bail!(
-            "{} of {} simulations failed (finished ones are kept in {}; rerun to retry):\n  {}",
-            failures.len(),
-            jobs.len(),
-            store.dir("").display(),
-            failures.join("\n  ")
-        );
+        return Err(Error::SimulationsFailed { total: jobs.len(), store: store.dir(""), failures });
     }
     Ok(out)
 }
@@ -438,7 +420,7 @@ pub fn run_each(store: &Store, jobs: &[PileJob], workers: usize) -> Vec<Result<R
             slot.into_inner()
                 .ok()
                 .flatten()
-                .unwrap_or_else(|| Err(anyhow::anyhow!("a simulation worker stopped early")))
+                .unwrap_or_else(|| Err(Error::Engine("a simulation worker stopped early".into())))
         })
         .collect::<Vec<_>>();
     plan.set_message(format!("{:.0} s", started.elapsed().as_secs_f64()));

@@ -8,10 +8,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use sha2::{Digest, Sha256};
+
+use crate::error::{Context, Result};
 
 /// A directory of results keyed by configuration.
 #[derive(Clone, Debug)]
@@ -88,6 +89,8 @@ impl Store {
 mod tests {
     use super::*;
 
+    type TestResult = std::result::Result<(), Box<dyn std::error::Error>>;
+
     #[derive(Serialize, serde::Deserialize, PartialEq, Debug)]
     struct Config {
         friction: f64,
@@ -95,7 +98,7 @@ mod tests {
     }
 
     #[test]
-    fn keys_follow_the_configuration_and_results_round_trip() -> Result<()> {
+    fn keys_follow_the_configuration_and_results_round_trip() -> TestResult {
         let a = Store::key_of(&Config { friction: 0.5, seed: 1 })?;
         let b = Store::key_of(&Config { friction: 0.5, seed: 2 })?;
         assert_ne!(a, b);
@@ -111,7 +114,7 @@ mod tests {
     }
 
     #[test]
-    fn stored_floats_read_back_to_the_bit() -> Result<()> {
+    fn stored_floats_read_back_to_the_bit() -> TestResult {
         // A result read from the store must equal the one computed, or a rerun that reuses
         // stored piles would analyse slightly different numbers than the run that made them.
         // serde_json's default float parser misreads about one value in ten by an ulp; the

@@ -12,11 +12,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
-use super::changes::Change;
-use super::units::Dimension;
+use crate::changes::Change;
+use crate::error::{Context, Error, Result, bail, chain, invalid};
+use crate::units::Dimension;
 
 /// An observations file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -255,9 +255,8 @@ pub struct Observations {
     pub path: Option<PathBuf>,
 }
 
-/// Parses RON text (errors with `path:line:column`), for tests that need no file; [`load`]
-/// reads a file the same way.
-#[cfg(test)]
+/// Parses RON text (errors with `path:line:column`), for tests and tools that need no file;
+/// [`load`] reads a file the same way.
 pub fn parse(text: &str, path: &str) -> Result<ObservationsFile> {
     crate::ron_file::parse(text, path, &crate::ron_file::implicit_some())
 }
@@ -271,8 +270,7 @@ pub fn load(path: &Path) -> Result<Observations> {
     let file: ObservationsFile =
         crate::ron_file::parse(&text, &origin, &crate::ron_file::implicit_some())?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut obs =
-        check(&file, dir).map_err(|e| locate(&text, &origin, &file, &format!("{e:#}")))?;
+    let mut obs = check(&file, dir).map_err(|e| locate(&text, &origin, &file, &chain(&e)))?;
     obs.path = Some(path.to_path_buf());
     Ok(obs)
 }
@@ -280,7 +278,7 @@ pub fn load(path: &Path) -> Result<Observations> {
 /// A check's error located in the file's `text`: a message about ``condition `NAME`, field
 /// `FIELD` `` at that field of that condition's `measured` (the condition's entry if the field is
 /// not written there), any other at the file.
-fn locate(text: &str, origin: &str, file: &ObservationsFile, message: &str) -> anyhow::Error {
+fn locate(text: &str, origin: &str, file: &ObservationsFile, message: &str) -> Error {
     use dem_integrator::scenario::{Step, ron_position};
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let name = message
@@ -300,8 +298,8 @@ fn locate(text: &str, origin: &str, file: &ObservationsFile, message: &str) -> a
         ron_position(text, &steps)
     });
     match position {
-        Some((line, column)) => anyhow::anyhow!("{origin}:{line}:{column}: {message}"),
-        None => anyhow::anyhow!("{origin}: {message}"),
+        Some((line, column)) => invalid!("{origin}:{line}:{column}: {message}"),
+        None => invalid!("{origin}: {message}"),
     }
 }
 
@@ -341,7 +339,7 @@ pub fn convert(q: &Quantity, dimension: Dimension, what: &str) -> Result<Observe
         | Quantity::PerAzimuth { unit, .. }
         | Quantity::Summary { unit, .. } => unit,
     };
-    let f = dimension.factor(unit).map_err(|e| anyhow::anyhow!("{what}: {e}"))?;
+    let f = dimension.factor(unit).map_err(|e| invalid!("{what}: {e}"))?;
     let (Quantity::Values { uncertainty, .. }
     | Quantity::PerAzimuth { uncertainty, .. }
     | Quantity::Summary { uncertainty, .. }) = q;
@@ -432,7 +430,7 @@ fn profile_values(profiles: &[Profile], what: &str) -> Result<ProfileSummary> {
     let mut per_band: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     for (k, p) in profiles.iter().enumerate() {
         let what = format!("{what}, repeat {}", k + 1);
-        let f = Dimension::Length.factor(&p.unit).map_err(|e| anyhow::anyhow!("{what}: {e}"))?;
+        let f = Dimension::Length.factor(&p.unit).map_err(|e| invalid!("{what}: {e}"))?;
         finite(&p.radii, &what)?;
         if p.radii.len() < 3 {
             bail!("{what}: a profile needs at least 3 radii, got {}", p.radii.len());
@@ -498,9 +496,9 @@ fn photo_angles(photos: &[Vec<String>], dir: &Path, what: &str) -> Result<Quanti
         for p in repeat {
             let path = dir.join(p);
             let image = dem_repose::open_image(&path)
-                .map_err(|e| anyhow::anyhow!("{what}: {}: {e}", path.display()))?;
+                .map_err(|e| invalid!("{what}: {}: {e}", path.display()))?;
             let m = dem_repose::measure_pile(&image, &options)
-                .map_err(|e| anyhow::anyhow!("{what}: {}: {e}", path.display()))?;
+                .map_err(|e| invalid!("{what}: {}: {e}", path.display()))?;
             angles.push(m.mean_deg());
         }
         values.push(angles);
@@ -587,6 +585,7 @@ pub fn check(file: &ObservationsFile, dir: &Path) -> Result<Observations> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::full;
 
     const GOOD: &str = r#"ObservationsFile(
     name: "t",
@@ -623,10 +622,9 @@ mod tests {
     #[test]
     fn mismatched_units_name_the_condition_and_field() {
         let bad = GOOD.replace("unit: \"mm\", values: [40.0", "unit: \"deg\", values: [40.0");
-        let e = format!(
-            "{:#}",
+        let e = full(
             check(&parse(&bad, "bad.ron").unwrap_or_else(|e| panic!("{e}")), Path::new("."))
-                .unwrap_err()
+                .unwrap_err(),
         );
         assert!(e.contains("condition `funnel`, field `height`") && e.contains("an angle"), "{e}");
     }
@@ -634,7 +632,7 @@ mod tests {
     fn check_error(text: &str) -> String {
         match parse(text, "bad.ron").and_then(|f| check(&f, Path::new("."))) {
             Ok(_) => String::new(),
-            Err(e) => format!("{e:#}"),
+            Err(e) => full(e),
         }
     }
 
@@ -661,12 +659,12 @@ mod tests {
     }
 
     #[test]
-    fn a_unit_error_read_from_a_file_names_the_file() -> Result<()> {
+    fn a_unit_error_read_from_a_file_names_the_file() -> crate::testing::TestResult {
         let dir = std::env::temp_dir().join(format!("observations-units-{}", std::process::id()));
         std::fs::create_dir_all(&dir)?;
         let path = dir.join("units.ron");
         std::fs::write(&path, GOOD.replace("unit: \"g\"", "unit: \"deg\""))?;
-        let e = format!("{:#}", load(&path).unwrap_err());
+        let e = full(load(&path).unwrap_err());
         assert!(e.starts_with(&path.display().to_string()), "{e}");
         assert!(e.contains("condition `funnel`, field `mass`") && e.contains("a mass"), "{e}");
         std::fs::remove_dir_all(&dir)?;
@@ -684,7 +682,7 @@ mod tests {
     #[test]
     fn syntax_errors_name_line_and_column() {
         let bad = GOOD.replace("OutletHeight(0.1)", "OutletHieght(0.1)");
-        let e = format!("{:#}", parse(&bad, "bad.ron").unwrap_err());
+        let e = full(parse(&bad, "bad.ron").unwrap_err());
         let line = bad.lines().position(|l| l.contains("OutletHieght")).map_or(0, |i| i + 1);
         assert!(e.starts_with(&format!("bad.ron:{line}:")), "{e}");
         assert!(e.contains("OutletHieght"), "{e}");
@@ -704,7 +702,7 @@ mod tests {
             (GOOD.replace("value: 2.0)", "value: 2.0, vaule: 1.0)"), "vaule"),
             (rig, "lift_sped"),
         ] {
-            let e = format!("{:#}", parse(&bad, "bad.ron").unwrap_err());
+            let e = full(parse(&bad, "bad.ron").unwrap_err());
             let line = bad.lines().position(|l| l.contains(word)).map_or(0, |i| i + 1);
             assert!(e.starts_with(&format!("bad.ron:{line}:")), "{word}: {e}");
             assert!(e.contains(word), "{word}: {e}");

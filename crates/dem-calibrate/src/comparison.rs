@@ -13,16 +13,16 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use dem_stats::{Coefficient, Dataset, ModelOrder};
 
-use super::analysis::factor_ranges;
-use super::config::{CalibrationConfig, Parameter};
-use super::report::DesignRow;
-use crate::diagnose::changes::Change;
-use crate::diagnose::observations::{Observable, Observations};
+use crate::analysis::factor_ranges;
+use crate::changes::Change;
+use crate::config::{CalibrationConfig, Parameter};
+use crate::error::{Result, bail};
+use crate::observations::{Observable, Observations};
+use crate::summary::DesignRow;
 
 /// Largest difference in coded units between a condition's factor value and its design point's:
 /// the study prints its axial levels rounded to two or three digits (0.032 for the rotatable
@@ -31,7 +31,7 @@ use crate::diagnose::observations::{Observable, Observations};
 pub const CODED_TOLERANCE: f64 = 0.02;
 
 /// One published run beside the design row it was matched to.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunComparison {
     /// The condition's name in the observations file.
     pub run: String,
@@ -52,7 +52,7 @@ pub struct RunComparison {
 }
 
 /// The whole comparison, as `summary.json`'s `study_comparison`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StudyComparison {
     /// The observations file's name.
     pub name: String,
@@ -79,11 +79,12 @@ pub struct StudyComparison {
 }
 
 /// The differences (ours − published) fitted over the design's coded points.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GapModel {
     /// The model order fitted, by its display name (`Quadratic`, …).
-    pub order: &'static str,
+    pub order: String,
     /// Its coefficients, coded, with their inference.
+    #[serde(deserialize_with = "crate::stats_serde::coefficients")]
     pub coefficients: Vec<Coefficient>,
     /// Residual standard deviation of the fit (degrees).
     pub residual_sd_deg: f64,
@@ -188,7 +189,7 @@ fn gap_model(names: &[String], runs: &[RunComparison], order: ModelOrder) -> Opt
     let data = Dataset::new(names.to_vec(), "difference", points, gaps).ok()?;
     let model = data.fit(order).ok()?;
     (model.coefficients().len() < runs.len()).then(|| GapModel {
-        order: order.name(),
+        order: order.name().to_owned(),
         coefficients: model.coefficients().to_vec(),
         residual_sd_deg: model.statistics().std_dev,
     })
@@ -217,8 +218,8 @@ fn factor_value(parameter: &Parameter, changes: &[Change]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calibration::config::DEFAULT_CONFIG_PATH;
-    use crate::diagnose::observations;
+    use crate::observations;
+    use crate::testing::{DEFAULT_CONFIG, data};
 
     fn load_and_compare(
         config: &CalibrationConfig,
@@ -226,10 +227,6 @@ mod tests {
         path: &Path,
     ) -> Result<StudyComparison> {
         compare(config, design, &observations::load(path)?, path)
-    }
-
-    fn data(path: &str) -> PathBuf {
-        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../data")).join(path)
     }
 
     /// The study's Table 4 as design rows, read from `data/table4.csv` (coded a, b, c, y): an
@@ -260,7 +257,7 @@ mod tests {
     /// every condition matches its own row, so the file's levels code to the study's points.
     #[test]
     fn the_table4_observations_match_the_csv_transcription_run_by_run() {
-        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG_PATH)).unwrap();
+        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG)).unwrap();
         let path = data("observations/study-table4.ron");
         let c = load_and_compare(&config, &table4_rows(), &path).unwrap();
         assert_eq!(c.runs.len(), 20);
@@ -279,7 +276,7 @@ mod tests {
     /// two published standard errors is no longer counted within them.
     #[test]
     fn an_offset_design_gives_its_offset_as_mean_and_rms() {
-        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG_PATH)).unwrap();
+        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG)).unwrap();
         let path = data("observations/study-table4.ron");
         let mut rows = table4_rows();
         for r in &mut rows {
@@ -296,7 +293,7 @@ mod tests {
     /// 1.682, so the fit sees the points the file gives).
     #[test]
     fn the_gap_model_finds_a_slope_and_a_curvature() {
-        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG_PATH)).unwrap();
+        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG)).unwrap();
         let path = data("observations/study-table4.ron");
         let observations = observations::load(&path).unwrap();
         let mut rows = table4_rows();
@@ -324,7 +321,7 @@ mod tests {
     /// by name.
     #[test]
     fn a_condition_without_a_factor_or_a_design_point_is_named() {
-        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG_PATH)).unwrap();
+        let config = CalibrationConfig::load(Path::new(DEFAULT_CONFIG)).unwrap();
         let path = data("observations/study-table4.ron");
         let mut observations = observations::load(&path).unwrap();
         observations.conditions[4].changes.pop();

@@ -6,8 +6,9 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
 use serde::de::DeserializeOwned;
+
+use crate::error::{Context, Result, chain, invalid};
 
 /// The plain RON options (what `ron::from_str` uses).
 pub fn options() -> ron::Options {
@@ -23,9 +24,9 @@ pub fn implicit_some() -> ron::Options {
 /// file's path as displayed).
 pub fn parse<T: DeserializeOwned>(text: &str, origin: &str, options: &ron::Options) -> Result<T> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    options.from_str(text).map_err(|e| {
-        anyhow::anyhow!("{origin}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code)
-    })
+    options
+        .from_str(text)
+        .map_err(|e| invalid!("{origin}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code))
 }
 
 /// The steps of a dotted field path as the configuration checks name fields (`factors[1].low`,
@@ -79,26 +80,34 @@ pub fn locate(text: &str, origin: &str, message: &str, map_fields: &[&str]) -> S
 
 /// Reads, parses and checks the RON file at `path`. A file that cannot be read is an error saying
 /// "reading the `what` `path`"; a parse error names `path:line:column` (see [`parse`]); then
-/// `check` runs, and its error (a message naming ``field `path` ``) is located by [`locate`].
-pub fn load_checked<T: DeserializeOwned>(
+/// `check` runs, and its error (a message naming ``field `path` ``, with its sources) is located
+/// by [`locate`]. `check` may return any error type, so that a caller with its own errors (xtask's
+/// diagnosis configuration, with anyhow) shares the locating.
+pub fn load_checked<T: DeserializeOwned, E>(
     path: &Path,
     what: &str,
     options: &ron::Options,
     map_fields: &[&str],
-    check: impl FnOnce(&T) -> Result<()>,
-) -> Result<T> {
+    check: impl FnOnce(&T) -> Result<(), E>,
+) -> Result<T>
+where
+    E: Into<Box<dyn std::error::Error + Send + Sync>>,
+{
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the {what} {}", path.display()))?;
     let origin = path.display().to_string();
     let value: T = parse(&text, &origin, options)?;
-    check(&value)
-        .map_err(|e| anyhow::anyhow!(locate(&text, &origin, &format!("{e:#}"), map_fields)))?;
+    check(&value).map_err(|e| {
+        let message = chain(e.into().as_ref());
+        invalid!("{}", locate(&text, &origin, &message, map_fields))
+    })?;
     Ok(value)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Error;
 
     #[derive(Debug, PartialEq, serde::Deserialize)]
     #[serde(deny_unknown_fields)]
@@ -111,7 +120,7 @@ mod tests {
     #[test]
     fn errors_name_origin_line_and_column() {
         let e = parse::<Probe>("(\n    a: 1,\n    c: 2,\n)", "x.ron", &options()).unwrap_err();
-        let e = format!("{e:#}");
+        let e = chain(&e);
         assert!(e.starts_with("x.ron:3:"), "{e}");
         assert!(e.contains('c'), "{e}");
     }
@@ -127,8 +136,8 @@ mod tests {
     #[test]
     fn an_unreadable_file_is_named() {
         let path = Path::new("/nonexistent/dir/missing.ron");
-        let e = load_checked::<Probe>(path, "probe file", &options(), &[], |_| Ok(()));
-        let e = format!("{:#}", e.unwrap_err());
+        let e = load_checked::<Probe, Error>(path, "probe file", &options(), &[], |_| Ok(()));
+        let e = chain(&e.unwrap_err());
         assert!(e.starts_with("reading the probe file /nonexistent/dir/missing.ron"), "{e}");
     }
 }

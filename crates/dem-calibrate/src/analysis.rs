@@ -3,17 +3,17 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Context, Result};
 use dem_stats::{
     AnovaRow, Dataset, FactorRange, FitStatistics, FitSummary, FittedModel, Goal, ModelOrder,
     OptimizeOptions, ResponseGoal, SearchBox, optimize::optimize,
 };
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use super::config::CalibrationConfig;
+use crate::config::CalibrationConfig;
+use crate::error::{Context, Result, invalid};
 
-/// The optimum for the target angle.
-#[derive(Clone, Debug, Serialize)]
+/// The optimum for the target angle (`summary.json`'s `optimum`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OptimumEntry {
     /// Factor values in actual units, by factor name.
     pub actual: BTreeMap<String, f64>,
@@ -72,9 +72,7 @@ pub fn factor_ranges(config: &CalibrationConfig) -> Result<Vec<FactorRange>> {
     config
         .factors
         .iter()
-        .map(|f| {
-            FactorRange::new(f.low, f.high).map_err(|e| anyhow::anyhow!("factor {}: {e}", f.name))
-        })
+        .map(|f| FactorRange::new(f.low, f.high).map_err(|e| invalid!("factor {}: {e}", f.name)))
         .collect()
 }
 
@@ -92,11 +90,11 @@ pub fn analyse(
         .collect();
     let data =
         Dataset::from_actual(names.clone(), "angle", actual, responses.to_vec(), ranges.clone())
-            .map_err(|e| anyhow::anyhow!("responses: {e}"))?;
-    let summary = FitSummary::new(&data).map_err(|e| anyhow::anyhow!("fit summary: {e}"))?;
+            .map_err(|e| invalid!("responses: {e}"))?;
+    let summary = FitSummary::new(&data).map_err(|e| invalid!("fit summary: {e}"))?;
     let order: ModelOrder =
-        config.design.model.parse().map_err(|e| anyhow::anyhow!("field `design.model`: {e}"))?;
-    let model = data.fit(order).map_err(|e| anyhow::anyhow!("fitting the {order:?} model: {e}"))?;
+        config.design.model.parse().map_err(|e| invalid!("field `design.model`: {e}"))?;
+    let model = data.fit(order).map_err(|e| invalid!("fitting the {order:?} model: {e}"))?;
 
     let (lower, upper): (Vec<f64>, Vec<f64>) = match &config.bounds {
         Some(bounds) => bounds
@@ -106,8 +104,7 @@ pub fn analyse(
             .unzip(),
         None => (vec![-1.0; ranges.len()], vec![1.0; ranges.len()]),
     };
-    let search =
-        SearchBox::new(lower, upper).map_err(|e| anyhow::anyhow!("field `bounds`: {e}"))?;
+    let search = SearchBox::new(lower, upper).map_err(|e| invalid!("field `bounds`: {e}"))?;
     let t = &config.target;
     let goal = Goal::target(t.lower_deg, t.angle_deg, t.upper_deg);
     let options = OptimizeOptions { seed: config.design.seed, ..OptimizeOptions::default() };

@@ -1,17 +1,14 @@
 //! The calibration configuration (`data/calibration/default.ron`, or `--config FILE.ron`).
 //!
-//! Every field is documented in the embedded default file itself; this module is the schema.
+//! Every field is documented in the shipped default file itself; this module is the schema.
 //! Unknown fields, wrong types and missing fields are errors naming their line and column.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
-/// The embedded default calibration, so that `cargo xtask calibrate` works from any directory.
-pub const DEFAULT_CONFIG_PATH: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../data/calibration/default.ron");
+use crate::error::{Context, Result, bail};
 
 /// A whole calibration.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -283,5 +280,30 @@ impl CalibrationConfig {
     /// The factor names in order (`a`, `b`, `c`).
     pub fn factor_names(&self) -> Vec<String> {
         self.factors.iter().map(|f| f.name.clone()).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::chain;
+    use crate::testing::{DEFAULT_CONFIG, scratch};
+
+    #[test]
+    fn config_errors_name_line_and_column() {
+        let dir = scratch("config-errors");
+        let text = std::fs::read_to_string(DEFAULT_CONFIG)
+            .unwrap_or_default()
+            .replace("azimuths: 4,", "azimuths: 4, zoom: 2,");
+        let path = dir.join("bad.ron");
+        std::fs::write(&path, &text).ok();
+        let message = match CalibrationConfig::load(&path) {
+            Ok(_) => String::new(),
+            Err(e) => chain(&e),
+        };
+        let line = text.lines().position(|l| l.contains("zoom")).map_or(0, |i| i + 1);
+        assert!(message.contains(&format!("bad.ron:{line}:")), "{message}");
+        assert!(message.contains("zoom"), "{message}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
