@@ -163,6 +163,13 @@ impl<'a> Plan<'a> {
         results: &[RunResult],
     ) -> Result<Calibration> {
         let config = self.config;
+        if results.len() != self.jobs.len() {
+            bail!(
+                "{} results for the {} design piles: give every pile's result, in job order",
+                results.len(),
+                self.jobs.len()
+            );
+        }
         let outcomes: Vec<PileOutcome> = self
             .jobs
             .iter()
