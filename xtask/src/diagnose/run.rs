@@ -140,6 +140,41 @@ mod tests {
     use crate::diagnose::mock;
     use dem_calibrate::observations::{check, parse};
 
+    /// A calibrate `summary.json`, read as the typed `Calibration`, sets the calibrated values to
+    /// its optimum (the study's Table 4 analysed by the library and written as `calibrate` writes
+    /// it); a file that is not one is named.
+    #[test]
+    fn a_calibration_summary_sets_the_calibrated_values() -> Result<()> {
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data");
+        let config_path = Path::new(crate::tasks::calibrate::DEFAULT_CONFIG_PATH);
+        let config = dem_calibrate::CalibrationConfig::load(config_path)?;
+        let table4 = data.join("table4.csv");
+        let responses = dem_calibrate::read_responses(&config, &table4)?;
+        let calibration =
+            dem_calibrate::analyse_responses(&config, config_path, &responses, &table4)?;
+        let dir = std::env::temp_dir().join(format!("diagnose-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let summary = dir.join("summary.json");
+        std::fs::write(&summary, serde_json::to_string_pretty(&calibration)?)?;
+        let options = Options {
+            config: data.join("diagnose/study.ron"),
+            calibration: Some(summary.clone()),
+            out: dir.clone(),
+            store: dir.clone(),
+            workers: 1,
+        };
+        let loaded = load_config(&options)?;
+        assert_eq!(loaded.calibrated.len(), 3);
+        for c in &loaded.calibrated {
+            assert_eq!(Some(&c.value), calibration.optimum.actual.get(&c.name), "{}", c.name);
+        }
+        std::fs::write(&summary, "{\"optimum\": 3}")?;
+        let e = load_config(&options).map(|_| ()).map_err(|e| format!("{e:#}")).unwrap_err();
+        assert!(e.contains("not a calibrate summary.json"), "{e}");
+        std::fs::remove_dir_all(&dir)?;
+        Ok(())
+    }
+
     fn observations(changes: &str) -> Result<Observations> {
         let text = format!(
             "ObservationsFile(name: \"t\", conditions: [(name: \"odd\", changes: [{changes}], \
