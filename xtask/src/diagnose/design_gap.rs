@@ -3,7 +3,7 @@
 //! (`data/observations/study-table4.ron`) — the angle differences of a model fitted to every
 //! condition, simulated − observed, are fitted over the calibrated parameters' coded values with
 //! the design's quadratic, as the calibration's comparison with published runs does
-//! ([`crate::calibration::comparison`]): the intercept is the offset at the box's centre, the
+//! ([`dem_calibrate::comparison`]): the intercept is the offset at the box's centre, the
 //! linear terms its slopes and the squares its curvature, each with its standard error.
 //!
 //! Coded ±1 is each calibrated parameter's `bounds` (the calibration's box); a condition that
@@ -17,9 +17,9 @@ use serde::Serialize;
 use dem_stats::ModelOrder;
 
 use super::fit::Residual;
-use super::observations::{Observable, Observations};
 use super::pipeline::Setup;
-use crate::calibration::comparison::{GapModel, factor_value, fit_gap};
+use dem_calibrate::comparison::{GapModel, factor_value, fit_gap};
+use dem_calibrate::observations::{Observable, Observations};
 
 /// One model's angle differences over the design.
 #[derive(Clone, Debug, Serialize)]
@@ -104,7 +104,7 @@ pub fn design_gaps(
 mod tests {
     use super::*;
     use crate::diagnose::mock;
-    use crate::diagnose::observations::{check, parse};
+    use dem_calibrate::observations::{check, parse};
     use std::path::Path;
 
     /// Five levels of the mock's one calibrated parameter `c` over its bounds, with residuals
@@ -116,9 +116,7 @@ mod tests {
             .config
             .calibrated
             .iter()
-            .find(|c| {
-                matches!(c.parameter, crate::calibration::config::Parameter::RollingFriction(..))
-            })
+            .find(|c| matches!(c.parameter, dem_calibrate::config::Parameter::RollingFriction(..)))
             .expect("the mock calibrates a rolling friction")
             .clone();
         let (material_a, material_b) = c.parameter.materials();

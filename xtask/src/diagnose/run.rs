@@ -7,10 +7,10 @@ use anyhow::{Context, Result, bail};
 
 use super::analysis::{Diagnosis, Surfaces, diagnose};
 use super::config::DiagnoseConfig;
-use super::observations::{self, Observable, Observations};
 use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure};
 use super::report;
-use crate::store::Store;
+use dem_calibrate::Store;
+use dem_calibrate::observations::{self, Observable, Observations};
 
 /// Where and how to run.
 #[derive(Clone, Debug)]
@@ -33,14 +33,10 @@ pub fn load_config(options: &Options) -> Result<DiagnoseConfig> {
     if let Some(path) = &options.calibration {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading the calibration summary {}", path.display()))?;
-        let summary: serde_json::Value =
-            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-        let actual = &summary["optimum"]["actual"];
-        if !actual.is_object() {
-            bail!("{}: no optimum.actual (is it a calibrate summary.json?)", path.display());
-        }
+        let summary: dem_calibrate::Calibration = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a calibrate summary.json", path.display()))?;
         for c in &mut config.calibrated {
-            let Some(v) = actual[&c.name].as_f64() else {
+            let Some(&v) = summary.optimum.actual.get(&c.name) else {
                 bail!(
                     "{}: the optimum has no factor `{}` (the configuration's calibrated name)",
                     path.display(),
@@ -142,7 +138,42 @@ pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
 mod tests {
     use super::*;
     use crate::diagnose::mock;
-    use crate::diagnose::observations::{check, parse};
+    use dem_calibrate::observations::{check, parse};
+
+    /// A calibrate `summary.json`, read as the typed `Calibration`, sets the calibrated values to
+    /// its optimum (the study's Table 4 analysed by the library and written as `calibrate` writes
+    /// it); a file that is not one is named.
+    #[test]
+    fn a_calibration_summary_sets_the_calibrated_values() -> Result<()> {
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data");
+        let config_path = Path::new(crate::tasks::calibrate::DEFAULT_CONFIG_PATH);
+        let config = dem_calibrate::CalibrationConfig::load(config_path)?;
+        let table4 = data.join("table4.csv");
+        let responses = dem_calibrate::read_responses(&config, &table4)?;
+        let calibration =
+            dem_calibrate::analyse_responses(&config, config_path, &responses, &table4)?;
+        let dir = std::env::temp_dir().join(format!("diagnose-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let summary = dir.join("summary.json");
+        std::fs::write(&summary, serde_json::to_string_pretty(&calibration)?)?;
+        let options = Options {
+            config: data.join("diagnose/study.ron"),
+            calibration: Some(summary.clone()),
+            out: dir.clone(),
+            store: dir.clone(),
+            workers: 1,
+        };
+        let loaded = load_config(&options)?;
+        assert_eq!(loaded.calibrated.len(), 3);
+        for c in &loaded.calibrated {
+            assert_eq!(Some(&c.value), calibration.optimum.actual.get(&c.name), "{}", c.name);
+        }
+        std::fs::write(&summary, "{\"optimum\": 3}")?;
+        let e = load_config(&options).map(|_| ()).map_err(|e| format!("{e:#}")).unwrap_err();
+        assert!(e.contains("not a calibrate summary.json"), "{e}");
+        std::fs::remove_dir_all(&dir)?;
+        Ok(())
+    }
 
     fn observations(changes: &str) -> Result<Observations> {
         let text = format!(
