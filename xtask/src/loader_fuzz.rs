@@ -10,8 +10,8 @@ use proptest::prelude::*;
 
 use dem_verification::mutation::{mutate, mutation};
 
-use crate::diagnose::config::DiagnoseConfig;
 use dem_calibrate::CalibrationConfig;
+use dem_diagnose::DiagnoseConfig;
 
 fn data(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../data").join(relative)

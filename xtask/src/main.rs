@@ -4,7 +4,7 @@
 //! `run` function. Adding a task is one module plus one line in [`Task`].
 
 mod calibration;
-mod diagnose;
+mod diagnosis;
 mod executor;
 #[cfg(test)]
 mod loader_fuzz;

@@ -1,6 +1,7 @@
 //! `cargo xtask diagnose`: where the gap between a calibrated simulation and physical tests
 //! lies, which unmodelled effect causes it, and how far it shrinks once that effect is added
-//! (issue #8). See [`crate::diagnose`] for the method.
+//! (issue #8), a command line over [`dem_diagnose`], which has the method; this task writes the
+//! reports (`diagnosis/report.rs`, `diagnosis/selftest_report.rs`).
 //!
 //! - `cargo xtask diagnose` diagnoses the study's own data (`data/observations/study.ron`: one
 //!   condition, one angle) against the quick-profile calibration (`data/diagnose/study.ron`).
@@ -16,13 +17,22 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::diagnose::config::{
-    DiagnoseConfig, SELFTEST_CONFIG_PATH, STUDY_CONFIG_PATH, STUDY_OBSERVATIONS_PATH,
-};
-use crate::diagnose::run::{self, Options};
-use crate::diagnose::selftest;
+use crate::diagnosis::{report, selftest_report};
 use crate::tasks::calibrate::workspace_target;
 use dem_calibrate::Store;
+use dem_diagnose::{DiagnoseConfig, Options, SelftestSize, selftest};
+
+/// The study's diagnosis: its own observations against the quick-profile calibration.
+pub const STUDY_CONFIG_PATH: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../data/diagnose/study.ron");
+
+/// The study's observations file.
+pub const STUDY_OBSERVATIONS_PATH: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../data/observations/study.ron");
+
+/// The self-test's configuration.
+pub const SELFTEST_CONFIG_PATH: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../data/diagnose/selftest.ron");
 
 /// Command-line arguments of `cargo xtask diagnose`.
 #[derive(clap::Args, Debug, Default)]
@@ -74,15 +84,30 @@ pub fn run(args: Args) -> Result<()> {
     let options = Options {
         config,
         calibration: args.calibration.clone(),
-        out: out.clone(),
-        store,
         workers: args
             .workers
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
     };
+    // Output and store must be writable before anything is simulated.
+    Store::open(&out)?;
+    let store = Store::open(&store)?;
     if args.selftest {
-        let s = selftest::run(&options, args.quick)?;
-        println!("{}", selftest::confusion_table(&s));
+        let size = if args.quick { SelftestSize::Quick } else { SelftestSize::Full };
+        let run = dem_diagnose::selftest(&options, size, &out, &store)?;
+        for case in &run.cases {
+            report::write(
+                &case.dir,
+                &run.setup,
+                &run.plan,
+                &run.piles,
+                &case.diagnosis,
+                &case.observations,
+                0.0,
+            )?;
+        }
+        let s = &run.summary;
+        selftest_report::write(&out, s)?;
+        println!("{}", selftest::confusion_table(s));
         println!(
             "true effect named first in {} of {} effect cases; null cases without a significant gap: {} of {}; median held-out shrink {}; {} simulations, {:.0} s",
             selftest::percent(s.accuracy),
@@ -99,15 +124,16 @@ pub fn run(args: Args) -> Result<()> {
             r.recovered.0,
             r.recovered.1,
             r.share.map_or("–".into(), selftest::percent),
-            selftest::percent(crate::diagnose::recovery::RECOVERY_TARGET)
+            selftest::percent(dem_diagnose::recovery::RECOVERY_TARGET)
         );
         println!("report: {}", out.join("report.md").display());
         return Ok(());
     }
     let observations =
         args.observations.clone().unwrap_or_else(|| PathBuf::from(STUDY_OBSERVATIONS_PATH));
-    let d = run::run(&options, &observations)?;
-    for f in &d.findings {
+    let d = dem_diagnose::diagnose_file(&options, &observations, &store)?;
+    report::write(&out, &d.setup, &d.plan, &d.piles, &d.diagnosis, &d.observations, d.wall_s)?;
+    for f in &d.diagnosis.findings {
         println!("- {f}");
     }
     println!("report: {}", out.join("report.md").display());

@@ -16,12 +16,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use dem_integrator::scenario::{LoadedScenario, RunResult, Scenario};
 
-use crate::diagnose::pipeline::PileValues;
-use crate::diagnose::synthetic::{Noise, NoiseDraws, measured};
 use dem_calibrate::changes::Change;
 use dem_calibrate::config::MeasurementConfig;
 use dem_calibrate::observations::{self, ConditionSpec, ObservationsFile};
 use dem_calibrate::simulate;
+use dem_diagnose::pipeline::PileValues;
+use dem_diagnose::synthetic::{Noise, NoiseDraws, measured};
 
 /// Command-line arguments of `cargo xtask observe`.
 #[derive(clap::Args, Debug)]

@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use super::analysis::{Diagnosis, EffectResult};
-use super::pipeline::{PileValues, Plan, Setup};
 use crate::markdown::Table;
 use crate::plots::{self, Labels, Series};
 use dem_calibrate::observations::{Observable, Observations};
+use dem_diagnose::analysis::{Diagnosis, EffectResult};
+use dem_diagnose::pipeline::{PileValues, Plan, Setup};
 
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.filter(|x| x.is_finite()).map_or("–".into(), |x| format!("{x:.digits$}"))

@@ -12,10 +12,10 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use super::analysis::{Diagnosis, Surfaces, diagnose};
-use super::config::DiagnoseConfig;
-use super::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup};
-use super::run::inputs;
+use crate::analysis::{Diagnosis, Surfaces, diagnose};
+use crate::config::DiagnoseConfig;
+use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup};
+use crate::run::inputs;
 use dem_calibrate::observations::{Observations, check, parse};
 
 /// The mock diagnosis: c refitted beside each of two effects, three levels each.
@@ -29,7 +29,7 @@ pub const CONFIG: &str = r#"(
 )"#;
 
 /// The path the mock configuration is read as (its scenario is relative to it).
-pub const CONFIG_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/diagnose/mock.ron");
+pub const CONFIG_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/diagnose/mock.ron");
 
 /// The changes of condition `i` (the plate diameter, so that every condition is its own
 /// scenario).

@@ -8,21 +8,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
 
-use super::effects::EffectKind;
+use crate::effects::EffectKind;
 use dem_calibrate::changes::Change;
 use dem_calibrate::config::{MeasurementConfig, Parameter};
-
-/// The study's diagnosis: its own observations against the quick-profile calibration.
-pub const STUDY_CONFIG_PATH: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../data/diagnose/study.ron");
-
-/// The study's observations file.
-pub const STUDY_OBSERVATIONS_PATH: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../data/observations/study.ron");
-
-/// The self-test's configuration.
-pub const SELFTEST_CONFIG_PATH: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../data/diagnose/selftest.ron");
 
 /// A diagnosis configuration.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -105,7 +93,7 @@ impl Calibrated {
 pub struct EffectChoice {
     /// Which effect (`cohesion`, `elongation`, `polydispersity`, `film`, `rolling_model`,
     /// `wall_friction`, `shortening`, `hollow`, `film_resolution`, `pile_size`,
-    /// `rolling_lever`; see [`super::effects`]).
+    /// `rolling_lever`; see [`crate::effects`]).
     pub effect: EffectKind,
     /// `(off, max)` instead of the library's default range (`max` may lie below `off`, e.g.
     /// `elongation` towards shorter straws; a switch's `max` is its on value, which only
@@ -134,7 +122,7 @@ pub struct DesignSettings {
     pub replicates: usize,
     /// Seed of every design simulation; replicate `r` uses `seed + r`. (The same seed at every
     /// design point does not make the differences between points less noisy: a pile's seed
-    /// deviation does not carry from one point to another, see [`super::analysis`].)
+    /// deviation does not carry from one point to another, see [`crate::analysis`].)
     pub seed: u64,
     /// Seeds each design point runs with: `seed`, `seed + 1`, … (default 1); two halve the
     /// surrogates' variance from seed scatter at twice the designs' cost.
@@ -381,8 +369,12 @@ mod tests {
     use anyhow::Context;
 
     use super::*;
-    use crate::diagnose::effects::Effect;
-    use crate::diagnose::pipeline::Setup;
+    use crate::effects::Effect;
+    use crate::pipeline::Setup;
+
+    /// The study's diagnosis configuration.
+    const STUDY_CONFIG_PATH: &str =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/diagnose/study.ron");
 
     /// The study's configuration with its `effects: [...]` list replaced by `effects` (`""`: no
     /// list at all).

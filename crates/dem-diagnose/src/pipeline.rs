@@ -18,8 +18,8 @@ use anyhow::{Context, Result, bail};
 use dem_integrator::scenario::{RunResult, Scenario, ShapeSpec};
 use serde::{Deserialize, Serialize};
 
-use super::config::{Calibrated, DiagnoseConfig};
-use super::effects::{Effect, Targets};
+use crate::config::{Calibrated, DiagnoseConfig};
+use crate::effects::{Effect, Targets};
 use dem_calibrate::Store;
 use dem_calibrate::changes::{Change, apply_all, pair_mut};
 use dem_calibrate::config::{MeasurementConfig, Parameter};
@@ -285,7 +285,7 @@ impl PlannedCondition {
 ///
 /// Every design point runs with the same design seeds, but the runs are independent piles all
 /// the same: a seed's deviation does not carry from one design point to another (see
-/// [`super::analysis`]), so nothing is corrected per seed.
+/// [`crate::analysis`]), so nothing is corrected per seed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSeeds {
     /// Every origin run, one per replicate seed: `replicates[r]` ran with `seed + r`.

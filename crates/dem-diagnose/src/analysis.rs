@@ -10,7 +10,7 @@
 //!   the instrument uncertainty the file declares.
 //! - *Stochastic*: the repeat scatter of the simulations at the calibrated optimum (the
 //!   `replicates`), pooled over conditions (pure error).
-//! - *Surrogate*: each surrogate's prediction variance (see [`super::surrogate`]), and at the
+//! - *Surrogate*: each surrogate's prediction variance (see [`crate::surrogate`]), and at the
 //!   optimum its difference from the replicates' mean. The runs enter the fit as they are,
 //!   independent piles: the design points share their seeds, but a seed's deviation does not
 //!   carry from one design point to another (over the full self-test's 513 pairs of design
@@ -31,9 +31,9 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::fit::{self, Assessment, Model, Residual, Target};
-use super::pipeline::{PileValues, Plan, Setup};
-use super::surrogate::Surrogate;
+use crate::fit::{self, Assessment, Model, Residual, Target};
+use crate::pipeline::{PileValues, Plan, Setup};
+use crate::surrogate::Surrogate;
 use dem_calibrate::observations::{Observable, Observations};
 
 /// Every job's observables, read at its condition's profile bands: `responses[job]` (empty for
@@ -59,7 +59,7 @@ pub struct Surfaces {
     /// Piles that hit `max_time` unsettled.
     pub unsettled: usize,
     /// What the surrogates were fitted to (the simulation bootstrap refits them to redrawn
-    /// responses, see [`super::bootstrap`]).
+    /// responses, see [`crate::bootstrap`]).
     pub responses: Responses,
     /// Per observable: how far a seed's deviation carries between design points, and the
     /// pairs of points behind it (see [`seed_correlation`]; empty with fewer than three seeds).
@@ -533,7 +533,7 @@ pub struct Budget {
     /// The model-form test: χ², degrees of freedom, p value from the χ² distribution.
     pub model_form_test: (f64, usize, f64),
     /// Its p value by the simulation bootstrap, and the replicates behind it (the p value the
-    /// ranking uses, where it could be drawn; see [`super::bootstrap`]).
+    /// ranking uses, where it could be drawn; see [`crate::bootstrap`]).
     pub model_form_bootstrap: Option<(f64, usize)>,
     /// Per observable: the mean correlation of seed deviations between design points, and the
     /// pairs of points (about 0: the runs are independent, as the surrogates assume).
@@ -640,7 +640,7 @@ pub struct Diagnosis {
     pub where_: Vec<WhereEntry>,
     /// Where the angle's gap lies across the design box, per model fitted to every condition,
     /// when the conditions set the calibrated parameters (a design's runs); else empty.
-    pub design_gap: Vec<super::design_gap::DesignGap>,
+    pub design_gap: Vec<crate::design_gap::DesignGap>,
     /// The effects, best score first (unscored ones last).
     pub effects: Vec<EffectResult>,
     /// The named effect, `None` when there is no significant model-form gap or no effect
@@ -809,7 +809,7 @@ pub fn diagnose(
     // alone would establish the gap, the parametric bootstrap.
     let seed = setup.config.design.seed;
     let calibration =
-        super::bootstrap::calibrate(setup, plan, surfaces, &targets, &assessments[0].fit, seed);
+        crate::bootstrap::calibrate(setup, plan, surfaces, &targets, &assessments[0].fit, seed);
     let in_sample_p = calibration.as_ref().map_or(model_form_test.2, |c| c.in_sample_p);
     let noise_margin = match &calibration {
         Some(c) => c.held_out_threshold,
@@ -1056,7 +1056,7 @@ pub fn diagnose(
         .zip(&assessments)
         .map(|(m, a)| (m.name.clone(), a.fit.residuals.clone()))
         .collect();
-    let design_gap = super::design_gap::design_gaps(setup, obs, &all_fits);
+    let design_gap = crate::design_gap::design_gaps(setup, obs, &all_fits);
     let mut notes = surfaces.warnings.clone();
     if surfaces.blocked > 0 {
         notes.push(format!(
@@ -1434,7 +1434,7 @@ fn findings(
 #[cfg(test)]
 mod tests {
     use super::{Surfaces, diagnose};
-    use crate::diagnose::mock;
+    use crate::mock;
     use dem_calibrate::observations::Observable;
 
     /// A summary quantity (mean, sd, 4 repeats) in SI.
@@ -1456,8 +1456,7 @@ mod tests {
     /// The mock setup and three conditions measured with cohesion on (`measured`).
     fn three_conditions(
         height: bool,
-    ) -> anyhow::Result<(crate::diagnose::pipeline::Setup, dem_calibrate::observations::Observations)>
-    {
+    ) -> anyhow::Result<(crate::pipeline::Setup, dem_calibrate::observations::Observations)> {
         let setup = mock::setup_from(mock::CONFIG)?;
         let obs = mock::observations(&(0..3).map(|i| measured(i, height)).collect::<Vec<_>>())?;
         Ok((setup, obs))
@@ -1569,7 +1568,7 @@ mod tests {
             for (j, v) in piles.iter_mut().enumerate() {
                 // Seed r's offset (shared by all its runs) plus each pile's own scatter.
                 let offset = seed_of(j).map_or(0.0, |r| [0.004, -0.001, -0.003][r]);
-                let own = 0.004 * crate::diagnose::synthetic::normal(&mut rng);
+                let own = 0.004 * crate::synthetic::normal(&mut rng);
                 v.angle = v.angle.map(|a| a + shared * offset + own);
             }
             Surfaces::fit(&setup, &plan, &piles).seed_correlation[&Observable::Angle]

@@ -12,8 +12,8 @@ use anyhow::{Result, bail};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
-use super::config::MeasuredQuantity;
-use super::pipeline::PileValues;
+use crate::config::MeasuredQuantity;
+use crate::pipeline::PileValues;
 use dem_calibrate::observations::{Measured, Profile, Quantity};
 use dem_calibrate::units::Dimension;
 

@@ -5,26 +5,37 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use super::analysis::{Diagnosis, Surfaces, diagnose};
-use super::config::DiagnoseConfig;
-use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure};
-use super::report;
+use crate::analysis::{Diagnosis, Surfaces, diagnose};
+use crate::config::DiagnoseConfig;
+use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup, run_and_measure};
 use dem_calibrate::Store;
 use dem_calibrate::observations::{self, Observable, Observations};
 
-/// Where and how to run.
+/// What a diagnosis reads besides its observations, and how it measures.
 #[derive(Clone, Debug)]
 pub struct Options {
-    /// The diagnosis configuration.
+    /// The diagnosis configuration file (its directory resolves the base scenario's path).
     pub config: PathBuf,
     /// A calibrate `summary.json` whose optimum replaces the configured calibrated values.
     pub calibration: Option<PathBuf>,
-    /// Output directory of the report.
-    pub out: PathBuf,
-    /// The result store.
-    pub store: PathBuf,
     /// Simulations in parallel.
     pub workers: usize,
+}
+
+/// A diagnosis and what its report shows beside it: each stage's result.
+pub struct Diagnosed {
+    /// The configuration set up against its base scenario, with the effects resolved.
+    pub setup: Setup,
+    /// The observations diagnosed.
+    pub observations: Observations,
+    /// Every simulation, by condition and model.
+    pub plan: Plan,
+    /// What was read from each settled pile, in job order.
+    pub piles: Vec<PileValues>,
+    /// The diagnosis (`summary.json`).
+    pub diagnosis: Diagnosis,
+    /// Wall time from the start to the diagnosis (s).
+    pub wall_s: f64,
 }
 
 /// Reads a configuration and applies a calibrate summary's optimum to it.
@@ -102,16 +113,20 @@ pub fn check_conditions(setup: &Setup, obs: &Observations, config_path: &Path) -
     Ok(())
 }
 
-/// Diagnoses an observations file; writes the report into `options.out`.
-pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
+/// Diagnoses an observations file: its conditions planned against the configuration's models
+/// (observations → plan), the piles simulated into `store` and measured, their surrogates fitted,
+/// the parameters refitted and the models ranked (fits → diagnosis). Writes nothing but the
+/// store; the report is the caller's.
+pub fn diagnose_file(
+    options: &Options,
+    observations_path: &Path,
+    store: &Store,
+) -> Result<Diagnosed> {
     let started = Instant::now();
     let config = load_config(options)?;
     let obs = observations::load(observations_path)?;
     let setup = Setup::new(config, &options.config)?;
     check_conditions(&setup, &obs, &options.config)?;
-    // Output and store must be writable before anything is simulated.
-    Store::open(&options.out)?;
-    let store = Store::open(&options.store)?;
     let mut jobs = JobList::default();
     let plan = Plan::new(&setup, &inputs(&setup.config, &obs), &mut jobs)?;
     let stored = jobs.jobs.iter().filter(|j| store.contains(&j.key)).count();
@@ -126,18 +141,17 @@ pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
         stored,
         options.workers
     );
-    let values = run_and_measure(&store, &jobs.jobs, options.workers, &setup.config.measurement)?;
-    let surfaces = Surfaces::fit(&setup, &plan, &values);
+    let piles = run_and_measure(store, &jobs.jobs, options.workers, &setup.config.measurement)?;
+    let surfaces = Surfaces::fit(&setup, &plan, &piles);
     let diagnosis = diagnose(&setup, &plan, &surfaces, &obs, jobs.jobs.len())?;
-    let wall = started.elapsed().as_secs_f64();
-    report::write(&options.out, &setup, &plan, &values, &diagnosis, &obs, wall)?;
-    Ok(diagnosis)
+    let wall_s = started.elapsed().as_secs_f64();
+    Ok(Diagnosed { setup, observations: obs, plan, piles, diagnosis, wall_s })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnose::mock;
+    use crate::mock;
     use dem_calibrate::observations::{check, parse};
 
     /// A calibrate `summary.json`, read as the typed `Calibration`, sets the calibrated values to
@@ -145,8 +159,8 @@ mod tests {
     /// it); a file that is not one is named.
     #[test]
     fn a_calibration_summary_sets_the_calibrated_values() -> Result<()> {
-        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data");
-        let config_path = Path::new(crate::tasks::calibrate::DEFAULT_CONFIG_PATH);
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+        let config_path = &data.join("calibration/default.ron");
         let config = dem_calibrate::CalibrationConfig::load(config_path)?;
         let table4 = data.join("table4.csv");
         let responses = dem_calibrate::read_responses(&config, &table4)?;
@@ -159,8 +173,6 @@ mod tests {
         let options = Options {
             config: data.join("diagnose/study.ron"),
             calibration: Some(summary.clone()),
-            out: dir.clone(),
-            store: dir.clone(),
             workers: 1,
         };
         let loaded = load_config(&options)?;

@@ -41,10 +41,10 @@ use std::collections::BTreeMap;
 use rand::Rng;
 use rand_pcg::Pcg64;
 
-use super::analysis::{Responses, Single, Surfaces};
-use super::fit::{self, Assessment, Model, Target};
-use super::pipeline::{Plan, Setup};
-use super::synthetic::normal;
+use crate::analysis::{Responses, Single, Surfaces};
+use crate::fit::{self, Assessment, Model, Target};
+use crate::pipeline::{Plan, Setup};
+use crate::synthetic::normal;
 use dem_calibrate::observations::Observable;
 
 /// The jobs of one design point, and their mean response.
@@ -266,7 +266,7 @@ mod tests {
     use rand::SeedableRng;
 
     use super::*;
-    use crate::diagnose::mock;
+    use crate::mock;
 
     /// The mock diagnosis with `design_seeds`, every pile scattered by N(0, 0.004 rad) in
     /// angle and N(0, 0.2 mm) in height (the mock's own replicate spread), and the surfaces

@@ -589,7 +589,8 @@ mod tests {
 
     /// The quick-profile base scenario (`data/calibration/quick.scenario.ron`).
     fn base() -> Scenario {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/calibration/quick.scenario.ron");
+        let path =
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/calibration/quick.scenario.ron");
         match dem_integrator::scenario::LoadedScenario::from_file(std::path::Path::new(path)) {
             Ok(l) => l.scenario,
             Err(e) => panic!("{e}"),

@@ -6,7 +6,7 @@
 //! at `x` is `xᵀ(XᵀX)⁻¹x · σ²`, with σ² the larger of the simulations' pooled repeat variance
 //! (pure error, passed in) and the fit's own residual mean square when it has at least two
 //! residual degrees of freedom (lack of fit then shows up as a wider band, not a false precision).
-//! The runs are taken as independent (see [`super::analysis`] on why the shared design seeds
+//! The runs are taken as independent (see [`crate::analysis`] on why the shared design seeds
 //! are no common random numbers). With the pure error given, a saturated design (as many runs as
 //! terms) is enough.
 

@@ -48,7 +48,7 @@
 //!   name an effect in a null case: with six effects to choose from, the best of six margins is
 //!   often large under the null, and the replicates count that look-elsewhere effect.
 //!
-//! The diagnosis calibrates both tests by the simulation bootstrap ([`super::bootstrap`]), which
+//! The diagnosis calibrates both tests by the simulation bootstrap ([`crate::bootstrap`]), which
 //! redraws the surrogates' piles as well as the observations: the χ² distribution assumes
 //! independent values where one pile moves several observables together, and the parametric
 //! bootstrap here ([`null_margin_threshold`], the fallback where no pile scatter can be
@@ -65,7 +65,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use super::synthetic::normal;
+use crate::synthetic::normal;
 use dem_calibrate::observations::Observable;
 
 /// Ridge weight pulling undetermined parameters to the calibrated optimum (see the module docs).
@@ -448,7 +448,7 @@ pub fn noise_quantile(mut margins: Vec<f64>) -> Option<f64> {
 /// every model assessed on each; the (1 − α) quantile of their margins ([`noise_quantile`]).
 /// `None` when the null model cannot predict every target or fewer than half the replicates
 /// give a margin. The diagnosis uses it only where the simulation bootstrap, which also redraws
-/// the surrogates, has no pile scatter to draw from (see [`super::bootstrap`]).
+/// the surrogates, has no pile scatter to draw from (see [`crate::bootstrap`]).
 pub fn null_margin_threshold(
     models: &[&(dyn Model + Sync)],
     null_x: &[f64],

@@ -24,16 +24,16 @@ use rand_pcg::Pcg64;
 use serde::Serialize;
 use statrs::statistics::{Data, OrderStatistics};
 
-use super::analysis::{Surfaces, diagnose};
-use super::config::{CandidateSpec, SelftestSpec};
-use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set_parameter};
-use super::recovery::{self, ParameterRecovery, RecoverySummary};
-use super::report;
-use super::run::{Options, load_config};
-use super::synthetic::{Noise, NoiseDraws, measured, only};
-use crate::markdown::Table;
+use crate::analysis::Diagnosis;
+use crate::analysis::{Surfaces, diagnose};
+use crate::config::{CandidateSpec, SelftestSpec};
+use crate::pipeline::PileValues;
+use crate::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set_parameter};
+use crate::recovery::{self, ParameterRecovery, RecoverySummary};
+use crate::run::{Options, load_config};
+use crate::synthetic::{Noise, NoiseDraws, measured, only};
 use dem_calibrate::Store;
-use dem_calibrate::observations::{self, ConditionSpec, ObservationsFile};
+use dem_calibrate::observations::{self, ConditionSpec, Observations, ObservationsFile};
 
 /// One self-test case.
 #[derive(Clone, Debug, Serialize)]
@@ -56,7 +56,7 @@ pub struct CaseResult {
     pub held_out_gap_after: Option<f64>,
     /// The ranking (model names, best first).
     pub ranking: Vec<String>,
-    /// Each value the true model refits against its truth ([`super::recovery`]).
+    /// Each value the true model refits against its truth ([`crate::recovery`]).
     pub recovery: Vec<ParameterRecovery>,
     /// Where the case's files are.
     pub dir: PathBuf,
@@ -85,6 +85,41 @@ pub struct SelftestSummary {
     pub size: String,
     /// How many refitted values came back within two standard errors of their truth.
     pub parameter_recovery: RecoverySummary,
+}
+
+/// The self-test's two sizes (`selftest.quick` and `selftest.full` of the configuration).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SelftestSize {
+    /// The small self-test (under 15 minutes on 2 cores).
+    Quick,
+    /// The whole self-test.
+    Full,
+}
+
+/// One case's diagnosis, for its report.
+pub struct CaseDiagnosis {
+    /// The case's directory (`<out>/cases/<NN>-<true effect>`), which holds its observations
+    /// file.
+    pub dir: PathBuf,
+    /// The synthetic observations the diagnosis saw.
+    pub observations: Observations,
+    /// The case's diagnosis.
+    pub diagnosis: Diagnosis,
+}
+
+/// A self-test and what its reports show: the summary, each case's diagnosis, and what they
+/// share (the setup, the plan of the design simulations, every pile).
+pub struct Selftest {
+    /// The summary (`summary.json`).
+    pub summary: SelftestSummary,
+    /// Each case's diagnosis, in case order.
+    pub cases: Vec<CaseDiagnosis>,
+    /// The configuration set up against its base scenario.
+    pub setup: Setup,
+    /// The design simulations, by condition and model.
+    pub plan: Plan,
+    /// Every pile (design and synthetic tests), in job order.
+    pub piles: Vec<PileValues>,
 }
 
 struct Case {
@@ -133,9 +168,17 @@ fn draw_cases(setup: &Setup, spec: &SelftestSpec, quick: bool, rng: &mut Pcg64) 
         .collect()
 }
 
-/// Runs the self-test.
-pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
+/// Runs the self-test: its cases drawn, their synthetic tests simulated beside the design
+/// simulations into `store`, each case's observations written under `out/cases/` and diagnosed.
+/// The reports are the caller's.
+pub fn selftest(
+    options: &Options,
+    size: SelftestSize,
+    out: &Path,
+    store: &Store,
+) -> Result<Selftest> {
     let started = Instant::now();
+    let quick = size == SelftestSize::Quick;
     let mut config = load_config(options)?;
     let Some(spec) = config.selftest.clone() else {
         bail!("{}: no `selftest` section", options.config.display());
@@ -148,8 +191,6 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
             .with_context(|| format!("{}: selftest design_seeds", options.config.display()))?;
     }
     let noise = Noise::parse(&spec.noise).context("field `selftest.noise`")?;
-    Store::open(&options.out)?;
-    let store = Store::open(&options.store)?;
     let setup = Setup::new(config, &options.config)?;
     let inputs: Vec<ConditionInput> = spec
         .conditions
@@ -210,16 +251,14 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
         stored,
         options.workers
     );
-    let values = run_and_measure(&store, &jobs.jobs, options.workers, &setup.config.measurement)?;
+    let values = run_and_measure(store, &jobs.jobs, options.workers, &setup.config.measurement)?;
     let surfaces = Surfaces::fit(&setup, &plan, &values);
     let mut results = Vec::new();
+    let mut diagnoses = Vec::new();
     for (k, case) in cases.iter().enumerate() {
         let truth = case.effect.map(|e| setup.effects[e].kind.name().to_owned());
-        let dir = options.out.join("cases").join(format!(
-            "{:02}-{}",
-            k + 1,
-            truth.as_deref().unwrap_or("null")
-        ));
+        let dir =
+            out.join("cases").join(format!("{:02}-{}", k + 1, truth.as_deref().unwrap_or("null")));
         let mut case_draws = NoiseDraws::new(spec.seed.wrapping_add(k as u64 + 1));
         let file = ObservationsFile {
             name: format!("selftest case {}", k + 1),
@@ -260,7 +299,6 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
         let mut obs = observations::load(&path)?;
         obs.path = Some(path);
         let d = diagnose(&setup, &plan, &surfaces, &obs, jobs.jobs.len())?;
-        report::write(&dir, &setup, &plan, &values, &d, &obs, 0.0)?;
         let mut truths: std::collections::BTreeMap<String, f64> =
             setup.free_names().into_iter().zip(case.calibrated.iter().copied()).collect();
         if let (Some(e), Some(v)) = (case.effect.map(|e| &setup.effects[e]), case.value)
@@ -296,8 +334,9 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
                 r.into_iter().map(|(s, n)| format!("{n} {s:.0}")).collect()
             },
             recovery,
-            dir,
+            dir: dir.clone(),
         });
+        diagnoses.push(CaseDiagnosis { dir, observations: obs, diagnosis: d });
     }
     let mut labels = vec!["none".to_owned()];
     labels.extend(setup.effects.iter().map(|e| e.kind.name().to_owned()));
@@ -336,8 +375,7 @@ pub fn run(options: &Options, quick: bool) -> Result<SelftestSummary> {
         size: if quick { "quick".into() } else { "full".into() },
         cases: results,
     };
-    write(&options.out, &summary)?;
-    Ok(summary)
+    Ok(Selftest { summary, cases: diagnoses, setup, plan, piles: values })
 }
 
 /// The confusion table as text.
@@ -357,84 +395,6 @@ pub fn confusion_table(s: &SelftestSummary) -> String {
         t.push('\n');
     }
     t
-}
-
-fn write(out: &Path, s: &SelftestSummary) -> Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let path = out.join("summary.json");
-    std::fs::write(&path, serde_json::to_string_pretty(s)?)
-        .with_context(|| format!("writing {}", path.display()))?;
-    let mut md = String::new();
-    let _ = writeln!(md, "# Diagnosis self-test ({})\n", s.size);
-    let _ = writeln!(
-        md,
-        "{} cases, {} simulations, {:.0} s. True effect named first in {} of the effect cases; null cases without a significant gap: {} of {}; median held-out shrink with the named effect: {}.\n",
-        s.cases.len(),
-        s.simulations,
-        s.wall_s,
-        percent(s.accuracy),
-        s.null_cases_without_gap.0,
-        s.null_cases_without_gap.1,
-        s.median_held_out_shrink.map_or("–".into(), |m| format!("{:.0} %", 100.0 * m))
-    );
-    let _ = writeln!(
-        md,
-        "## Confusion (rows: true effect, columns: named effect)\n\n```\n{}```\n",
-        confusion_table(s)
-    );
-    md.push_str(&recovery_markdown(&s.parameter_recovery));
-    let _ = writeln!(md, "## Cases\n");
-    let mut cases = Table::new([
-        "#",
-        "true effect",
-        "strength",
-        "named",
-        "significant gap",
-        "held-out gap before → after",
-        "ranking",
-    ]);
-    let two = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.2}"));
-    for (k, c) in s.cases.iter().enumerate() {
-        cases.row([
-            (k + 1).to_string(),
-            c.true_effect.as_deref().unwrap_or("none").to_owned(),
-            two(c.strength),
-            c.named_effect.as_deref().unwrap_or("none").to_owned(),
-            (if c.significant_gap { "yes" } else { "no" }).to_owned(),
-            format!("{} → {}", two(c.held_out_gap_before), two(c.held_out_gap_after)),
-            c.ranking.join(" < "),
-        ]);
-    }
-    md.push_str(&cases.render());
-    let path = out.join("report.md");
-    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))
-}
-
-/// The recovery section of the self-test's report.
-fn recovery_markdown(r: &RecoverySummary) -> String {
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "## Refitted parameters against their truths\n\nEvery value the true model refits (the null model's for a null case), against the value the synthetic tests were made with: recovered when within two standard errors. {} of {} ({}; target {}: {}); among the values the diagnosis called determined {} of {}.\n",
-        r.recovered.0,
-        r.recovered.1,
-        r.share.map_or("–".into(), percent),
-        percent(recovery::RECOVERY_TARGET),
-        if r.meets_target { "met" } else { "**not met**" },
-        r.determined.0,
-        r.determined.1,
-    );
-    let mut t = Table::new(["parameter", "recovered", "mean (fitted − truth)/se"]);
-    for (name, (hit, all)) in &r.by_parameter {
-        t.row([
-            name.clone(),
-            format!("{hit} of {all}"),
-            r.mean_standardised_error.get(name).map_or("–".into(), |m| format!("{m:+.2}")),
-        ]);
-    }
-    md.push_str(&t.render());
-    let _ = writeln!(md);
-    md
 }
 
 /// A share as a whole percentage, "–" when there is none (no effect cases).

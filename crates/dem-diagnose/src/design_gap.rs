@@ -16,8 +16,8 @@ use serde::Serialize;
 
 use dem_stats::ModelOrder;
 
-use super::fit::Residual;
-use super::pipeline::Setup;
+use crate::fit::Residual;
+use crate::pipeline::Setup;
 use dem_calibrate::comparison::{GapModel, factor_value, fit_gap};
 use dem_calibrate::observations::{Observable, Observations};
 
@@ -103,7 +103,7 @@ pub fn design_gaps(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnose::mock;
+    use crate::mock;
     use dem_calibrate::observations::{check, parse};
     use std::path::Path;
 

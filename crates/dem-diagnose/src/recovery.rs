@@ -5,7 +5,7 @@
 //! true model refits — the calibrated parameters it frees and the effect's own strength; for a
 //! null case the null model's calibrated parameters — is compared with its true value. A value
 //! is *recovered* when the truth lies within two of its standard errors
-//! ([`super::fit::standard_errors`]), which for a calibrated error should hold in about 95 % of
+//! ([`crate::fit::standard_errors`]), which for a calibrated error should hold in about 95 % of
 //! cases; the issue asks at least [`RECOVERY_TARGET`]. Cases where the diagnosis did not fit
 //! the true model (an effect without a score) count as not recovered, and a parameter without
 //! a standard error as not recovered either: nothing is dropped from the denominator.
@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::analysis::Diagnosis;
+use crate::analysis::Diagnosis;
 
 /// The share of refitted values whose truth must lie within two standard errors.
 pub const RECOVERY_TARGET: f64 = 0.8;

@@ -1,6 +1,6 @@
-//! The sim-to-real diagnosis (`cargo xtask diagnose`, issue #8): where the gap between a
-//! calibrated simulation and physical tests lies, which unmodelled effect causes it, and how far
-//! it shrinks once that effect is added, scored on conditions the fit did not see.
+//! The sim-to-real diagnosis (`cargo xtask diagnose`, issue #8), as a library: where the gap
+//! between a calibrated simulation and physical tests lies, which unmodelled effect causes it,
+//! and how far it shrinks once that effect is added, scored on conditions the fit did not see.
 //!
 //! The layers, each in its module:
 //! - `dem_calibrate::observations`: the observations file (physical tests: conditions and what
@@ -17,7 +17,6 @@
 //! - [`bootstrap`]: what margin noise alone gives, surrogates redrawn with the piles;
 //! - [`analysis`]: the budget, where the gap lies, the effects, the next measurement, findings;
 //!   [`design_gap`]: where it lies across a design box, when the conditions are a design's runs;
-//! - [`report`]: `report.md`, `summary.json`, `designs.csv`, plots;
 //! - [`run`]: one observations file end to end; [`selftest`]: synthetic tests with a known
 //!   effect, and [`recovery`] of the values it refits; [`synthetic`]: simulated piles written
 //!   as observations.
@@ -32,8 +31,12 @@ pub mod fit;
 pub mod mock;
 pub mod pipeline;
 pub mod recovery;
-pub mod report;
 pub mod run;
 pub mod selftest;
 pub mod surrogate;
 pub mod synthetic;
+
+pub use analysis::Diagnosis;
+pub use config::DiagnoseConfig;
+pub use run::{Diagnosed, Options, diagnose_file};
+pub use selftest::{CaseDiagnosis, Selftest, SelftestSize, SelftestSummary, selftest};
