@@ -1,7 +1,8 @@
 //! The Slurm executor against a real Slurm (issue #9).
 //!
-//! `calibration_through_slurm_matches_local` is `#[ignore]`d: it needs a running Slurm, which
-//! `.ci/run` starts (`.ci/slurm/start.sh`) before running it with `--ignored`, `SLURM_CONF` set.
+//! `calibration_through_slurm_matches_local` and `diagnosis_through_slurm_matches_local` are
+//! `#[ignore]`d: they need a running Slurm, which `.ci/run` starts (`.ci/slurm/start.sh`) before
+//! running them with `--ignored`, `SLURM_CONF` set.
 //! Run by hand without `SLURM_CONF`, it starts one itself with the same script (root and apt
 //! needed) and stops it at the end. Where Slurm cannot start or does not answer, it fails with the
 //! tail of the daemons' logs; it never passes without having run.
@@ -459,5 +460,101 @@ fn calibration_through_slurm_matches_local() {
         std::thread::sleep(Duration::from_millis(500));
     }
     stage("interrupted and cancelled");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A diagnosis small enough for the Slurm test: the self-test's tiny pile (about 6 s on one
+/// core), nothing refitted, cohesion off and on, two seeds at the optimum; two conditions.
+fn tiny_diagnosis(dir: &Path) -> (PathBuf, PathBuf) {
+    let config = dir.join("tiny-diagnosis.ron");
+    std::fs::write(
+        &config,
+        format!(
+            r#"(
+    name: "slurm-tiny",
+    scenario: "{REPO}/data/diagnose/tiny.scenario.ron",
+    calibrated: [(name: "c", parameter: RollingFriction("stalk", "stalk"), value: 0.2, bounds: (0.1, 0.3))],
+    effects: [(effect: cohesion, range: Some((0.0, 2000.0)))],
+    design: (calibrated_levels: 2, effect_levels: 2, refit_calibrated_with_effects: false, replicates: 2, seed: 11),
+    measurement: (azimuths: 2, image_width_px: 200, band: (0.2, 0.8)),
+)"#
+        ),
+    )
+    .expect("diagnosis config");
+    let observations = dir.join("tiny-observations.ron");
+    std::fs::write(
+        &observations,
+        r#"ObservationsFile(name: "slurm-tiny", conditions: [
+    (name: "base", changes: [], measured: (angle: Summary(unit: "deg", mean: 38.0, sd: 1.5, n: 3))),
+    (name: "low", changes: [OutletHeight(0.07)], measured: (angle: Summary(unit: "deg", mean: 36.0, sd: 1.5, n: 3))),
+])"#,
+    )
+    .expect("observations");
+    (config, observations)
+}
+
+/// `diagnose --executor slurm` (issue #30): the diagnosis's piles go through the Slurm runner and
+/// are measured here; its summary and design table are exactly those of the same diagnosis run
+/// locally into a store of its own, and both stores hold the same simulations.
+#[test]
+#[ignore = "needs a running Slurm: .ci/run starts one and runs this with --ignored"]
+fn diagnosis_through_slurm_matches_local() {
+    let (_conf, _own) = slurm();
+    let dir = temp_dir("diagnose");
+    let (config, observations) = tiny_diagnosis(&dir);
+    let path = |p: &Path| p.to_str().expect("utf-8 path").to_owned();
+    let run = |out: &Path, store: &Path, executor: &[&str], log: &Path| {
+        let mut args = vec![
+            "diagnose".to_owned(),
+            path(&observations),
+            "--config".to_owned(),
+            path(&config),
+            "--out".to_owned(),
+            path(out),
+            "--store".to_owned(),
+            path(store),
+        ];
+        args.extend(executor.iter().map(|a| (*a).to_owned()));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let status = xtask(&args, log).status().expect("run xtask diagnose");
+        let text = std::fs::read_to_string(log).unwrap_or_default();
+        assert!(status.success(), "diagnose {executor:?} failed:\n{text}");
+        text
+    };
+    let work = dir.join("work");
+    let slurm_out = dir.join("slurm-out");
+    let slurm_runs = dir.join("slurm-runs");
+    let slurm_log = run(
+        &slurm_out,
+        &slurm_runs,
+        &[
+            "--executor",
+            "slurm",
+            "--time",
+            "00:10:00",
+            "--poll-interval",
+            "1",
+            "--workdir",
+            &path(&work),
+        ],
+        &dir.join("slurm.log"),
+    );
+    assert!(slurm_log.contains("0 already in the store"), "{slurm_log}");
+    let submitted: usize = submissions(&work).iter().map(|s| s.1.len()).sum();
+    assert!(submitted > 0, "nothing went through Slurm:\n{slurm_log}");
+    let local_out = dir.join("local-out");
+    let local_runs = dir.join("local-runs");
+    run(&local_out, &local_runs, &[], &dir.join("local.log"));
+    assert_eq!(finished_keys(&slurm_runs), finished_keys(&local_runs), "different simulations");
+    // Every pile ran on Slurm (a task that failed once is submitted twice).
+    assert!(submitted >= finished_keys(&slurm_runs).len(), "{submitted} tasks:\n{slurm_log}");
+    let summary = |out: &Path| read_json(&out.join("summary.json")).expect("summary.json");
+    assert_eq!(
+        comparable(summary(&slurm_out)),
+        comparable(summary(&local_out)),
+        "the Slurm diagnosis's summary differs from the local one"
+    );
+    let designs = |out: &Path| std::fs::read_to_string(out.join("designs.csv")).expect("designs");
+    assert_eq!(designs(&slurm_out), designs(&local_out));
     let _ = std::fs::remove_dir_all(&dir);
 }

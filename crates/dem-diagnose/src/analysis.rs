@@ -31,6 +31,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use crate::error::bail;
 use crate::fit::{self, Assessment, Model, Residual, Target};
 use crate::pipeline::{PileValues, Plan, Setup};
 use crate::surrogate::Surrogate;
@@ -256,10 +257,11 @@ impl Surfaces {
                             per_obs.insert(o, s);
                         }
                         Err(e) => warnings.push(format!(
-                            "condition `{}`, model {}, {}: no surrogate ({e:#})",
+                            "condition `{}`, model {}, {}: no surrogate ({})",
                             c.name,
                             m.name,
-                            o.name()
+                            o.name(),
+                            dem_calibrate::error::chain(&e)
                         )),
                     }
                 }
@@ -431,11 +433,7 @@ impl Model for Additive<'_> {
 }
 
 /// The fitted targets of a set of observations against a plan's conditions.
-pub fn targets(
-    plan: &Plan,
-    surfaces: &Surfaces,
-    obs: &Observations,
-) -> anyhow::Result<Vec<Target>> {
+pub fn targets(plan: &Plan, surfaces: &Surfaces, obs: &Observations) -> crate::Result<Vec<Target>> {
     let mut pooled: BTreeMap<Observable, (f64, usize)> = BTreeMap::new();
     for c in &obs.conditions {
         for (o, v) in &c.values {
@@ -449,7 +447,7 @@ pub fn targets(
     let mut out = Vec::new();
     for c in &obs.conditions {
         let Some(index) = plan.conditions.iter().position(|p| p.name == c.name) else {
-            anyhow::bail!("condition `{}` is not in the plan", c.name);
+            bail!("condition `{}` is not in the plan", c.name);
         };
         for (o, v) in &c.values {
             // The physical repeat scatter cannot be below the piles' own stochastic scatter
@@ -462,7 +460,7 @@ pub fn targets(
             };
             let sigma = (s * s / v.n as f64 + v.systematic * v.systematic).sqrt();
             if sigma.is_nan() || sigma <= 0.0 {
-                anyhow::bail!(
+                bail!(
                     "condition `{}`, {}: no uncertainty can be given to it (one repeat, no scatter \
                      anywhere, no instrument uncertainty)",
                     c.name,
@@ -797,7 +795,7 @@ pub fn diagnose(
     surfaces: &Surfaces,
     obs: &Observations,
     simulations: usize,
-) -> anyhow::Result<Diagnosis> {
+) -> crate::Result<Diagnosis> {
     let targets = targets(plan, surfaces, obs)?;
     let models: Vec<Single<'_>> =
         (0..plan.models.len()).map(|i| Single::new(setup, plan, surfaces, i)).collect();
@@ -1435,6 +1433,7 @@ fn findings(
 mod tests {
     use super::{Surfaces, diagnose};
     use crate::mock;
+    use crate::mock::TestResult;
     use dem_calibrate::observations::Observable;
 
     /// A summary quantity (mean, sd, 4 repeats) in SI.
@@ -1456,14 +1455,14 @@ mod tests {
     /// The mock setup and three conditions measured with cohesion on (`measured`).
     fn three_conditions(
         height: bool,
-    ) -> anyhow::Result<(crate::pipeline::Setup, dem_calibrate::observations::Observations)> {
+    ) -> TestResult<(crate::pipeline::Setup, dem_calibrate::observations::Observations)> {
         let setup = mock::setup_from(mock::CONFIG)?;
         let obs = mock::observations(&(0..3).map(|i| measured(i, height)).collect::<Vec<_>>())?;
         Ok((setup, obs))
     }
 
     #[test]
-    fn with_enough_values_the_true_effect_is_named() -> anyhow::Result<()> {
+    fn with_enough_values_the_true_effect_is_named() -> TestResult<()> {
         let (setup, obs) = three_conditions(true)?;
         let d = mock::diagnosis(&setup, &obs)?;
         assert!(d.significant_gap, "{:#?}", d.findings);
@@ -1472,7 +1471,7 @@ mod tests {
     }
 
     #[test]
-    fn too_few_values_for_an_effect_cannot_separate() -> anyhow::Result<()> {
+    fn too_few_values_for_an_effect_cannot_separate() -> TestResult<()> {
         // Two conditions, one angle each: two values for c and an effect's parameter.
         let setup = mock::setup_from(mock::CONFIG)?;
         let obs = mock::observations(&[measured(0, false), measured(1, false)])?;
@@ -1488,7 +1487,7 @@ mod tests {
     }
 
     #[test]
-    fn one_condition_cannot_separate_the_effects() -> anyhow::Result<()> {
+    fn one_condition_cannot_separate_the_effects() -> TestResult<()> {
         let setup = mock::setup_from(mock::CONFIG)?;
         let obs = mock::observations(&[measured(0, true)])?;
         let d = mock::diagnosis(&setup, &obs)?;
@@ -1499,7 +1498,7 @@ mod tests {
     }
 
     #[test]
-    fn every_run_enters_the_surrogates_as_it_is() -> anyhow::Result<()> {
+    fn every_run_enters_the_surrogates_as_it_is() -> TestResult<()> {
         let text =
             mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 2");
         let setup = mock::setup_from(&text)?;
@@ -1514,7 +1513,7 @@ mod tests {
             let high = c.replicates[0];
             values[high].angle = values[high].angle.map(|a| a + 0.03);
             let seeds =
-                c.run_seeds[cohesion].as_ref().ok_or_else(|| anyhow::anyhow!("no seeds"))?;
+                c.run_seeds[cohesion].as_ref().ok_or_else(|| crate::error::invalid!("no seeds"))?;
             assert_eq!(seeds.design_seed(high), Some(0), "{seeds:?}");
             origin_runs = c.runs[cohesion].iter().filter(|(_, j)| c.replicates.contains(j)).count();
         }
@@ -1542,14 +1541,16 @@ mod tests {
         assert!(mock::setup_from(&text).is_ok());
         let text =
             mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 0");
-        let err = mock::setup_from(&text).err().map(|e| format!("{e:#}")).unwrap_or_default();
+        let err = mock::setup_from(&text)
+            .err()
+            .map(|e| dem_calibrate::error::chain(&e))
+            .unwrap_or_default();
         assert!(err.contains("design.seeds"), "{err}");
         Ok(())
     }
 
     #[test]
-    fn the_seed_correlation_tells_a_shared_seed_offset_from_independent_piles() -> anyhow::Result<()>
-    {
+    fn the_seed_correlation_tells_a_shared_seed_offset_from_independent_piles() -> TestResult<()> {
         use rand::SeedableRng;
         let text =
             mock::CONFIG.replace("replicates: 3, seed: 1", "replicates: 3, seed: 1, seeds: 3");
@@ -1592,7 +1593,7 @@ mod tests {
     }
 
     #[test]
-    fn a_pile_without_an_angle_is_reported_not_fatal() -> anyhow::Result<()> {
+    fn a_pile_without_an_angle_is_reported_not_fatal() -> TestResult<()> {
         let (setup, obs) = three_conditions(true)?;
         let (plan, jobs, mut values) = mock::planned(&setup, &obs)?;
         // One design pile of the cohesion model at the first condition cannot be measured.
@@ -1601,7 +1602,7 @@ mod tests {
             .iter()
             .find(|(x, _)| x.last() == Some(&1.0))
             .cloned()
-            .ok_or_else(|| anyhow::anyhow!("no effect-on design point"))?;
+            .ok_or_else(|| crate::error::invalid!("no effect-on design point"))?;
         values[lost].angle = None;
         values[lost].azimuth_angles.clear();
         values[lost].unmeasured = Some("no silhouette of the pile could be measured".into());

@@ -263,6 +263,7 @@ pub fn calibrate(
 
 #[cfg(test)]
 mod tests {
+    use crate::mock::TestResult;
     use rand::SeedableRng;
 
     use super::*;
@@ -271,7 +272,7 @@ mod tests {
     /// The mock diagnosis with `design_seeds`, every pile scattered by N(0, 0.004 rad) in
     /// angle and N(0, 0.2 mm) in height (the mock's own replicate spread), and the surfaces
     /// fitted to it.
-    fn noisy_with(design_seeds: usize, seed: u64) -> anyhow::Result<(Setup, Plan, Surfaces)> {
+    fn noisy_with(design_seeds: usize, seed: u64) -> TestResult<(Setup, Plan, Surfaces)> {
         let text = mock::CONFIG.replace(
             "replicates: 3, seed: 1",
             &format!("replicates: 3, seed: 1, seeds: {design_seeds}"),
@@ -301,7 +302,7 @@ mod tests {
     }
 
     /// Two design seeds: enough piles of scatter to resample in every condition.
-    fn noisy(seed: u64) -> anyhow::Result<(Setup, Plan, Surfaces)> {
+    fn noisy(seed: u64) -> TestResult<(Setup, Plan, Surfaces)> {
         noisy_with(2, seed)
     }
 
@@ -324,18 +325,17 @@ mod tests {
     fn calibrated(
         world: &(Setup, Plan, Surfaces),
         targets: &[Target],
-    ) -> anyhow::Result<NullCalibration> {
+    ) -> TestResult<NullCalibration> {
         let (setup, plan, surfaces) = world;
         let null = fit::assess(&Single::new(setup, plan, surfaces, 0), targets);
-        calibrate(setup, plan, surfaces, targets, &null.fit, 7)
-            .ok_or_else(|| anyhow::anyhow!("no calibration"))
+        Ok(calibrate(setup, plan, surfaces, targets, &null.fit, 7).ok_or("no calibration")?)
     }
 
     #[test]
-    fn a_redrawn_job_is_its_points_mean_plus_one_whole_pile_of_scatter() -> anyhow::Result<()> {
+    fn a_redrawn_job_is_its_points_mean_plus_one_whole_pile_of_scatter() -> TestResult<()> {
         let (_, plan, surfaces) = noisy(1)?;
         let world = NullWorld::new(&plan, &surfaces.responses)
-            .ok_or_else(|| anyhow::anyhow!("no world"))?;
+            .ok_or_else(|| crate::error::invalid!("no world"))?;
         // Every job of a condition is in exactly one group; the cohesion model's runs with
         // cohesion off are the null model's, and counted once.
         for (c, groups) in plan.conditions.iter().zip(&world.groups) {
@@ -372,7 +372,7 @@ mod tests {
     /// Over 40 trials, each with fresh noisy designs (`design_seeds`) and fresh null data with c
     /// drawn in ±0.5: how many in-sample p values fall below 0.05, how many held-out margins
     /// exceed their thresholds, and how many p values fall below 0.5.
-    fn null_trials(design_seeds: usize) -> anyhow::Result<(usize, usize, usize)> {
+    fn null_trials(design_seeds: usize) -> TestResult<(usize, usize, usize)> {
         let mut rng = Pcg64::seed_from_u64(11);
         let (mut low_p, mut over, mut below_half) = (0, 0, 0);
         for trial in 0..40 {
@@ -393,7 +393,7 @@ mod tests {
     }
 
     #[test]
-    fn under_the_null_model_the_tests_keep_their_false_alarm_rates() -> anyhow::Result<()> {
+    fn under_the_null_model_the_tests_keep_their_false_alarm_rates() -> TestResult<()> {
         // The in-sample p value is then uniform, so about 5 % fall below 0.05, and the held-out
         // margin exceeds its threshold about 1 % of the time. Out of 40 trials, 7 or more below
         // 0.05 has a binomial probability of 1.4 % at the design rate, 3 or more margins over
@@ -411,14 +411,14 @@ mod tests {
         }
         let (_, plan, surfaces) = noisy_with(1, 3)?;
         let world = NullWorld::new(&plan, &surfaces.responses)
-            .ok_or_else(|| anyhow::anyhow!("no world"))?;
+            .ok_or_else(|| crate::error::invalid!("no world"))?;
         assert!(world.pools.iter().all(Vec::is_empty), "one design seed: no pool to resample");
         assert!(world.pooled_sd[&Observable::Angle] > 0.0);
         Ok(())
     }
 
     #[test]
-    fn a_strong_effect_is_beyond_every_replicate() -> anyhow::Result<()> {
+    fn a_strong_effect_is_beyond_every_replicate() -> TestResult<()> {
         let world = noisy(5)?;
         let mut rng = Pcg64::seed_from_u64(2);
         let targets = measured(0.2, Some(("cohesion", 0.8)), &mut rng);

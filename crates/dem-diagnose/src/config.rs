@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use crate::error::{Result, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::effects::EffectKind;
@@ -366,7 +366,8 @@ impl DiagnoseConfig {
 
 #[cfg(test)]
 mod tests {
-    use anyhow::Context;
+    use crate::error::Context;
+    use crate::mock::TestResult;
 
     use super::*;
     use crate::effects::Effect;
@@ -378,7 +379,7 @@ mod tests {
 
     /// The study's configuration with its `effects: [...]` list replaced by `effects` (`""`: no
     /// list at all).
-    fn study_with_effects(effects: &str) -> Result<DiagnoseConfig> {
+    fn study_with_effects(effects: &str) -> TestResult<DiagnoseConfig> {
         let text = std::fs::read_to_string(STUDY_CONFIG_PATH)?;
         let start = text.find("    effects: [").context("no effects list")?;
         let end = start + text[start..].find("],\n").context("unclosed effects list")? + 3;
@@ -393,7 +394,7 @@ mod tests {
     }
 
     #[test]
-    fn the_new_effects_are_accepted_by_the_config_and_resolved() -> Result<()> {
+    fn the_new_effects_are_accepted_by_the_config_and_resolved() -> TestResult<()> {
         let config = study_with_effects(
             "effects: [(effect: elongation, range: Some((1.0, 0.7))), (effect: shortening), \
              (effect: hollow), (effect: hollow_dummy_placeholder)],\n",
@@ -422,7 +423,7 @@ mod tests {
     }
 
     #[test]
-    fn a_config_without_effects_tries_the_default_six() -> Result<()> {
+    fn a_config_without_effects_tries_the_default_six() -> TestResult<()> {
         let config = study_with_effects("")?;
         let kinds: Vec<EffectKind> = config.effects.iter().map(|e| e.effect).collect();
         assert_eq!(kinds, EffectKind::ALL[..6]);

@@ -104,13 +104,14 @@ pub fn design_gaps(
 mod tests {
     use super::*;
     use crate::mock;
+    use crate::mock::TestResult;
     use dem_calibrate::observations::{check, parse};
     use std::path::Path;
 
     /// Five levels of the mock's one calibrated parameter `c` over its bounds, with residuals
     /// made from a known gap of −10° + 2°·c − 1.5°·c² (c coded).
     #[test]
-    fn a_known_gap_over_the_design_comes_back_term_by_term() -> anyhow::Result<()> {
+    fn a_known_gap_over_the_design_comes_back_term_by_term() -> TestResult<()> {
         let setup = mock::setup_from(mock::CONFIG)?;
         let c = setup
             .config

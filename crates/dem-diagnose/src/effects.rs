@@ -73,7 +73,7 @@
 //!   clumps the body lever is mostly the longer one (much longer on a hollow shell of small
 //!   spheres). Any other rolling model has no lever: resolving the effect on it is an error.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 use dem_contact::{CohesionSpec, RollingLever, RollingSpec};
 use dem_integrator::scenario::{Scenario, ShapeSpec, SizeSpec};
 use serde::{Deserialize, Serialize};
@@ -468,7 +468,7 @@ fn elongate(s: &mut Scenario, name: &str, factor: f64) -> Result<()> {
             ShapeSpec::HollowStraw { diameter, length, skin, sphere_radius } => {
                 let (d, l) = elongated(name, &t.name, *diameter, *length, factor)?;
                 dem_geometry::shapes::hollow_straw(d, l, *skin, *sphere_radius).map_err(|e| {
-                    anyhow::anyhow!("effect {name}: hollow template `{}`: {e}", t.name)
+                    crate::error::invalid!("effect {name}: hollow template `{}`: {e}", t.name)
                 })?;
                 *diameter = d;
                 *length = l;
@@ -518,7 +518,12 @@ fn hollow(s: &mut Scenario, ratio: f64) -> Result<()> {
             let sphere_radius = ratio * diameter;
             let skin = 2.0 * sphere_radius;
             dem_geometry::shapes::hollow_straw(diameter, length, skin, sphere_radius).map_err(
-                |e| anyhow::anyhow!("effect hollow: template `{}` cannot be hollow: {e}", t.name),
+                |e| {
+                    crate::error::invalid!(
+                        "effect hollow: template `{}` cannot be hollow: {e}",
+                        t.name
+                    )
+                },
             )?;
             t.shape = ShapeSpec::HollowStraw { diameter, length, skin, sphere_radius };
             any = true;
@@ -548,7 +553,7 @@ fn film_resolution(s: &mut Scenario, value: f64) -> Result<()> {
             *ny = new_ny;
             dem_geometry::shapes::film_sheet(*width_x, *width_y, *nx, *ny, *sphere_radius)
                 .map_err(|e| {
-                    anyhow::anyhow!("effect film_resolution: template `{}`: {e}", t.name)
+                    crate::error::invalid!("effect film_resolution: template `{}`: {e}", t.name)
                 })?;
             any = true;
         }
@@ -586,6 +591,7 @@ fn pile_size(s: &mut Scenario, factor: f64) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mock::TestResult;
 
     /// The quick-profile base scenario (`data/calibration/quick.scenario.ron`).
     fn base() -> Scenario {
@@ -598,7 +604,7 @@ mod tests {
     }
 
     #[test]
-    fn off_leaves_the_scenario_untouched_and_on_changes_it() -> Result<()> {
+    fn off_leaves_the_scenario_untouched_and_on_changes_it() -> TestResult<()> {
         let b = base();
         let targets = Targets::of(&b)?;
         for kind in EffectKind::ALL {
@@ -613,7 +619,7 @@ mod tests {
     }
 
     #[test]
-    fn names_are_the_serde_names_and_the_default_set_is_the_first_six() -> Result<()> {
+    fn names_are_the_serde_names_and_the_default_set_is_the_first_six() -> TestResult<()> {
         for kind in EffectKind::ALL {
             assert_eq!(ron::to_string(&kind)?, kind.name());
             assert_eq!(ron::from_str::<EffectKind>(kind.name())?, kind);
@@ -626,7 +632,7 @@ mod tests {
     }
 
     /// The first template's straw `(diameter, length, balls)`.
-    fn straw(s: &Scenario) -> Result<(f64, f64, usize)> {
+    fn straw(s: &Scenario) -> TestResult<(f64, f64, usize)> {
         match s.templates[0].shape {
             ShapeSpec::Straw { diameter, length, balls } => Ok((diameter, length, balls)),
             _ => bail!("not a straw"),
@@ -634,7 +640,7 @@ mod tests {
     }
 
     #[test]
-    fn elongation_keeps_the_volume_and_the_pitch() -> Result<()> {
+    fn elongation_keeps_the_volume_and_the_pitch() -> TestResult<()> {
         let b = base();
         let targets = Targets::of(&b)?;
         let effect = Effect::resolve(EffectKind::Elongation, None, &b)?;
@@ -648,7 +654,7 @@ mod tests {
     }
 
     #[test]
-    fn shortening_and_elongation_below_one_shorten_at_equal_volume() -> Result<()> {
+    fn shortening_and_elongation_below_one_shorten_at_equal_volume() -> TestResult<()> {
         let b = base();
         let targets = Targets::of(&b)?;
         let (d0, l0, _) = straw(&b)?;
@@ -667,7 +673,7 @@ mod tests {
         }
         // Shorter than thick is refused, naming the effect and the template.
         let too_short = Effect::resolve(EffectKind::Shortening, Some((1.0, 0.4)), &b);
-        let message = format!("{:#}", too_short.err().context("0.4 was accepted")?);
+        let message = dem_calibrate::error::chain(&too_short.err().context("0.4 was accepted")?);
         assert!(message.contains("shortening") && message.contains("`straw`"), "{message}");
         // A range must start at the unchanged straw.
         assert!(Effect::resolve(EffectKind::Shortening, Some((0.9, 0.7)), &b).is_err());
@@ -675,7 +681,7 @@ mod tests {
     }
 
     #[test]
-    fn hollow_makes_tubes_of_the_studys_proportions() -> Result<()> {
+    fn hollow_makes_tubes_of_the_studys_proportions() -> TestResult<()> {
         let b = base();
         let targets = Targets::of(&b)?;
         let effect = Effect::resolve(EffectKind::Hollow, None, &b)?;
@@ -698,21 +704,26 @@ mod tests {
         // Off is the solid straw; the on value cannot pass the axis.
         assert!(Effect::resolve(EffectKind::Hollow, Some((0.1, 0.2)), &b).is_err());
         let wide = Effect::resolve(EffectKind::Hollow, Some((0.0, 0.3)), &b);
-        assert!(format!("{:#}", wide.err().context("0.3 was accepted")?).contains("hollow"));
+        assert!(
+            dem_calibrate::error::chain(&wide.err().context("0.3 was accepted")?)
+                .contains("hollow")
+        );
         Ok(())
     }
 
     #[test]
-    fn film_resolution_refines_the_sheet_over_its_width() -> Result<()> {
+    fn film_resolution_refines_the_sheet_over_its_width() -> TestResult<()> {
         let b = base();
         let targets = Targets::of(&b)?;
         let effect = Effect::resolve(EffectKind::FilmResolution, None, &b)?;
         assert_eq!((effect.off, effect.max), (2.0, 10.0));
-        let film = |s: &Scenario| match s.templates[1].shape {
-            ShapeSpec::Film { width_x, width_y, nx, ny, sphere_radius } => {
-                Ok((width_x, width_y, nx, ny, sphere_radius))
+        let film = |s: &Scenario| -> Result<_> {
+            match s.templates[1].shape {
+                ShapeSpec::Film { width_x, width_y, nx, ny, sphere_radius } => {
+                    Ok((width_x, width_y, nx, ny, sphere_radius))
+                }
+                _ => bail!("not a film"),
             }
-            _ => bail!("not a film"),
         };
         let (w, wy, _, _, _) = film(&b)?;
         assert_eq!(w, wy);
@@ -738,13 +749,13 @@ mod tests {
         no_film.templates.retain(|t| !is_film(&t.shape));
         no_film.factory.types.retain(|t| t.template != "film");
         let refused = Effect::resolve(EffectKind::FilmResolution, None, &no_film);
-        let message = format!("{:#}", refused.err().context("no film was accepted")?);
+        let message = dem_calibrate::error::chain(&refused.err().context("no film was accepted")?);
         assert!(message.contains("film_resolution"), "{message}");
         Ok(())
     }
 
     #[test]
-    fn pile_size_scales_the_count_at_the_same_ratios() -> Result<()> {
+    fn pile_size_scales_the_count_at_the_same_ratios() -> TestResult<()> {
         let b = base();
         let targets = Targets::of(&b)?;
         let effect = Effect::resolve(EffectKind::PileSize, None, &b)?;
@@ -767,7 +778,7 @@ mod tests {
     }
 
     #[test]
-    fn rolling_lever_flips_body_and_sphere_and_needs_cdt() -> Result<()> {
+    fn rolling_lever_flips_body_and_sphere_and_needs_cdt() -> TestResult<()> {
         let b = base();
         assert_eq!((b.law.rolling, b.law.rolling_lever), (RollingSpec::Cdt, RollingLever::Body));
         let targets = Targets::of(&b)?;
@@ -783,7 +794,8 @@ mod tests {
             let mut other = b.clone();
             other.law.rolling = rolling;
             let refused = Effect::resolve(EffectKind::RollingLever, None, &other);
-            let message = format!("{:#}", refused.err().context("a non-cdt law was accepted")?);
+            let message =
+                dem_calibrate::error::chain(&refused.err().context("a non-cdt law was accepted")?);
             assert!(message.contains("rolling_lever") && message.contains("cdt"), "{message}");
         }
         Ok(())

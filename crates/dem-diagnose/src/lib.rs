@@ -26,6 +26,7 @@ pub mod bootstrap;
 pub mod config;
 pub mod design_gap;
 pub mod effects;
+pub mod error;
 pub mod fit;
 #[cfg(test)]
 pub mod mock;
@@ -38,5 +39,6 @@ pub mod synthetic;
 
 pub use analysis::Diagnosis;
 pub use config::DiagnoseConfig;
+pub use error::{Error, Result};
 pub use run::{Diagnosed, Options, diagnose_file};
 pub use selftest::{CaseDiagnosis, Selftest, SelftestSize, SelftestSummary, selftest};

@@ -10,13 +10,16 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 
 use crate::analysis::{Diagnosis, Surfaces, diagnose};
 use crate::config::DiagnoseConfig;
 use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup};
 use crate::run::inputs;
 use dem_calibrate::observations::{Observations, check, parse};
+
+/// A test's result: any error fails it with its message.
+pub type TestResult<T = ()> = std::result::Result<T, Box<dyn std::error::Error>>;
 
 /// The mock diagnosis: c refitted beside each of two effects, three levels each.
 pub const CONFIG: &str = r#"(

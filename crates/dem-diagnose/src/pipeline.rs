@@ -14,7 +14,8 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Error, Result};
+use dem_calibrate::error::chain;
 use dem_integrator::scenario::{RunResult, Scenario, ShapeSpec};
 use serde::{Deserialize, Serialize};
 
@@ -63,7 +64,7 @@ impl Setup {
     pub fn new(config: DiagnoseConfig, config_path: &Path) -> Result<Self> {
         let path = config.scenario_path(config_path);
         let loaded = dem_integrator::scenario::LoadedScenario::from_file(&path)
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(|e| crate::error::invalid!("{e}"))
             .with_context(|| format!("the base scenario of {}", config_path.display()))?;
         let mut base = loaded.scenario.clone();
         for template in &mut base.templates {
@@ -597,7 +598,9 @@ pub fn run_and_measure(
                     || format!("{} ({})", job.label, store.dir(&job.key).display()),
                 )?;
                 let tmp = cache.with_extension("json.tmp");
-                std::fs::write(&tmp, serde_json::to_vec(&v)?)
+                let bytes =
+                    serde_json::to_vec(&v).with_context(|| format!("writing {}", tmp.display()))?;
+                std::fs::write(&tmp, bytes)
                     .with_context(|| format!("writing {}", tmp.display()))?;
                 std::fs::rename(&tmp, &cache)
                     .with_context(|| format!("writing {}", cache.display()))?;
@@ -612,11 +615,11 @@ pub fn run_and_measure(
     for (job, v) in jobs.iter().zip(values) {
         match v {
             Ok(v) => out.push(v),
-            Err(e) => failures.push(format!("{}: {e:#}", job.label)),
+            Err(e) => failures.push(format!("{}: {}", job.label, chain(&e))),
         }
     }
     if !failures.is_empty() {
-        bail!("{} piles could not be measured:\n  {}", failures.len(), failures.join("\n  "));
+        return Err(Error::Unmeasured { failures });
     }
     Ok(out)
 }

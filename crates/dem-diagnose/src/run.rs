@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 
 use crate::analysis::{Diagnosis, Surfaces, diagnose};
 use crate::config::DiagnoseConfig;
@@ -152,13 +152,14 @@ pub fn diagnose_file(
 mod tests {
     use super::*;
     use crate::mock;
+    use crate::mock::TestResult;
     use dem_calibrate::observations::{check, parse};
 
     /// A calibrate `summary.json`, read as the typed `Calibration`, sets the calibrated values to
     /// its optimum (the study's Table 4 analysed by the library and written as `calibrate` writes
     /// it); a file that is not one is named.
     #[test]
-    fn a_calibration_summary_sets_the_calibrated_values() -> Result<()> {
+    fn a_calibration_summary_sets_the_calibrated_values() -> TestResult<()> {
         let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
         let config_path = &data.join("calibration/default.ron");
         let config = dem_calibrate::CalibrationConfig::load(config_path)?;
@@ -181,13 +182,16 @@ mod tests {
             assert_eq!(Some(&c.value), calibration.optimum.actual.get(&c.name), "{}", c.name);
         }
         std::fs::write(&summary, "{\"optimum\": 3}")?;
-        let e = load_config(&options).map(|_| ()).map_err(|e| format!("{e:#}")).unwrap_err();
+        let e = load_config(&options)
+            .map(|_| ())
+            .map_err(|e| dem_calibrate::error::chain(&e))
+            .unwrap_err();
         assert!(e.contains("not a calibrate summary.json"), "{e}");
         std::fs::remove_dir_all(&dir)?;
         Ok(())
     }
 
-    fn observations(changes: &str) -> Result<Observations> {
+    fn observations(changes: &str) -> TestResult<Observations> {
         let text = format!(
             "ObservationsFile(name: \"t\", conditions: [(name: \"odd\", changes: [{changes}], \
              measured: (angle: Summary(unit: \"deg\", mean: 40.0, sd: 1.0, n: 3)))])"
@@ -197,16 +201,16 @@ mod tests {
         Ok(obs)
     }
 
-    fn error(setup: &Setup, changes: &str) -> Result<String> {
+    fn error(setup: &Setup, changes: &str) -> TestResult<String> {
         let obs = observations(changes)?;
         Ok(match check_conditions(setup, &obs, Path::new(mock::CONFIG_PATH)) {
             Ok(()) => String::new(),
-            Err(e) => format!("{e:#}"),
+            Err(e) => dem_calibrate::error::chain(&e),
         })
     }
 
     #[test]
-    fn conditions_the_scenario_cannot_express_are_named() -> Result<()> {
+    fn conditions_the_scenario_cannot_express_are_named() -> TestResult<()> {
         let setup = mock::setup_from(mock::CONFIG)?;
         assert_eq!(error(&setup, "OutletHeight(0.1)")?, "");
         for (changes, says) in [
@@ -227,9 +231,9 @@ mod tests {
     }
 
     #[test]
-    fn a_discharge_time_needs_a_funnel() -> Result<()> {
+    fn a_discharge_time_needs_a_funnel() -> TestResult<()> {
         let setup = mock::setup_from(mock::CONFIG)?;
-        let timed = |changes: &str| -> Result<String> {
+        let timed = |changes: &str| -> TestResult<String> {
             let text = format!(
                 "ObservationsFile(name: \"t\", conditions: [(name: \"odd\", changes: [{changes}], \
                  measured: (discharge_time: Values(unit: \"ms\", values: [120.0, 130.0])))])"
@@ -241,7 +245,7 @@ mod tests {
             assert!((c.values[&Observable::DischargeTime].mean - 0.125).abs() < 1e-15);
             Ok(match check_conditions(&setup, &obs, Path::new(mock::CONFIG_PATH)) {
                 Ok(()) => String::new(),
-                Err(e) => format!("{e:#}"),
+                Err(e) => dem_calibrate::error::chain(&e),
             })
         };
         assert_eq!(timed("OutletHeight(0.1)")?, "");
@@ -252,7 +256,7 @@ mod tests {
     }
 
     #[test]
-    fn candidates_the_scenario_cannot_express_name_the_configuration() -> Result<()> {
+    fn candidates_the_scenario_cannot_express_name_the_configuration() -> TestResult<()> {
         let text = mock::CONFIG.replace(
             "effects: [",
             r#"candidates: [(name: "wet", changes: [Cohesion("stalk", "clay", 100.0)])], effects: ["#,

@@ -10,7 +10,7 @@
 //! are no common random numbers). With the pure error given, a saturated design (as many runs as
 //! terms) is enough.
 
-use anyhow::{Result, bail};
+use crate::error::{Result, bail};
 use dem_stats::LeastSquares;
 use faer::Mat;
 
@@ -131,9 +131,10 @@ impl Surrogate {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mock::TestResult;
 
     #[test]
-    fn an_exact_quadratic_is_recovered_with_its_variance() -> Result<()> {
+    fn an_exact_quadratic_is_recovered_with_its_variance() -> TestResult<()> {
         let mut points = Vec::new();
         let mut y = Vec::new();
         for a in [-1.0, 0.0, 1.0] {
@@ -155,7 +156,7 @@ mod tests {
     }
 
     #[test]
-    fn a_saturated_design_needs_the_pure_error() -> Result<()> {
+    fn a_saturated_design_needs_the_pure_error() -> TestResult<()> {
         let points = vec![vec![-1.0], vec![0.0], vec![1.0]];
         let y = vec![1.0, 2.0, 4.0];
         assert!(Surrogate::fit(&points, &y, &[2], 0.0).is_err());

@@ -8,7 +8,7 @@
 //! (`--noise angle=1deg,height=1mm,base_radius=2mm,mass=0.1g,profile=1mm,discharge=5ms`; a
 //! missing entry is noise-free). Units in the file: degrees, millimetres, grams, seconds.
 
-use anyhow::{Result, bail};
+use crate::error::{Result, bail};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -50,9 +50,9 @@ impl Noise {
                 })
                 .unwrap_or(value.len());
             let (number, unit) = value.split_at(split);
-            let number: f64 = number
-                .parse()
-                .map_err(|_| anyhow::anyhow!("noise `{item}`: `{number}` is not a number"))?;
+            let number: f64 = number.parse().map_err(|_| {
+                crate::error::invalid!("noise `{item}`: `{number}` is not a number")
+            })?;
             if !(number.is_finite() && number >= 0.0) {
                 bail!("noise `{item}`: the sd must be ≥ 0");
             }
@@ -69,7 +69,7 @@ impl Noise {
             };
             let f = dimension
                 .factor(unit.trim())
-                .map_err(|e| anyhow::anyhow!("noise `{item}`: {e}"))?;
+                .map_err(|e| crate::error::invalid!("noise `{item}`: {e}"))?;
             *slot = number * f;
         }
         Ok(noise)
@@ -192,16 +192,17 @@ pub fn only(mut measured: Measured, which: &[MeasuredQuantity]) -> Measured {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mock::TestResult;
 
     #[test]
-    fn noise_specs_parse_with_units_and_bad_ones_are_named() -> Result<()> {
+    fn noise_specs_parse_with_units_and_bad_ones_are_named() -> TestResult<()> {
         let n = Noise::parse("angle=1deg, height=1.5mm,mass=0.1g")?;
         assert!((n.angle - 1f64.to_radians()).abs() < 1e-15);
         assert!((n.height - 1.5e-3).abs() < 1e-15 && (n.mass - 1e-4).abs() < 1e-15);
         assert_eq!(n.profile, 0.0);
-        let e = format!("{:#}", Noise::parse("height=1deg").unwrap_err());
+        let e = dem_calibrate::error::chain(&Noise::parse("height=1deg").unwrap_err());
         assert!(e.contains("an angle"), "{e}");
-        let e = format!("{:#}", Noise::parse("colour=1mm").unwrap_err());
+        let e = dem_calibrate::error::chain(&Noise::parse("colour=1mm").unwrap_err());
         assert!(e.contains("colour"), "{e}");
         Ok(())
     }
