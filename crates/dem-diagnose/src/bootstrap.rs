@@ -41,9 +41,10 @@ use std::collections::BTreeMap;
 use rand::Rng;
 use rand_pcg::Pcg64;
 
-use crate::analysis::{Responses, Single, Surfaces};
 use crate::fit::{self, Assessment, Model, Target};
+use crate::models::Single;
 use crate::pipeline::{Plan, Setup};
+use crate::surfaces::{Responses, Surfaces};
 use crate::synthetic::normal;
 use dem_calibrate::observations::Observable;
 
@@ -225,7 +226,7 @@ pub struct NullCalibration {
 /// data's null fit is `null_fit`. `None` where the plan has no pile scatter to resample or the
 /// null model cannot predict every target; the caller then falls back to the χ² distribution
 /// and the parametric bootstrap ([`fit::null_margin_threshold`]).
-pub fn calibrate(
+pub(crate) fn calibrate(
     setup: &Setup,
     plan: &Plan,
     surfaces: &Surfaces,

@@ -23,17 +23,22 @@
 
 pub mod analysis;
 pub mod bootstrap;
+mod budget;
 pub mod config;
 pub mod design_gap;
 pub mod effects;
 pub mod error;
+mod findings;
 pub mod fit;
 #[cfg(test)]
 pub mod mock;
+mod models;
+mod next;
 pub mod pipeline;
 pub mod recovery;
 pub mod run;
 pub mod selftest;
+mod surfaces;
 pub mod surrogate;
 pub mod synthetic;
 

@@ -12,10 +12,11 @@ use std::path::Path;
 
 use crate::error::{Context, Result};
 
-use crate::analysis::{Diagnosis, Surfaces, diagnose};
+use crate::analysis::{Diagnosis, diagnose};
 use crate::config::DiagnoseConfig;
 use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup};
 use crate::run::inputs;
+use crate::surfaces::Surfaces;
 use dem_calibrate::observations::{Observations, check, parse};
 
 /// A test's result: any error fails it with its message.
@@ -139,4 +140,27 @@ pub fn diagnosis(setup: &Setup, obs: &Observations) -> Result<Diagnosis> {
     let (plan, jobs, values) = planned(setup, obs)?;
     let surfaces = Surfaces::fit(setup, &plan, &values);
     diagnose(setup, &plan, &surfaces, obs, jobs)
+}
+
+/// A summary quantity (mean, sd, 4 repeats) in SI.
+pub fn summary(unit: &str, mean: f64, sd: f64) -> String {
+    format!("Summary(unit: \"{unit}\", mean: {mean}, sd: {sd}, n: 4)")
+}
+
+/// What condition `i` measures when cohesion is on at half strength and c at coded 0.2:
+/// the angle, and the height too when `height`.
+pub fn measured(i: usize, height: bool) -> (usize, Vec<(&'static str, String)>) {
+    let (a, h) = formula(i, 0.2, Some(("cohesion", 0.5)));
+    let mut m = vec![("angle", summary("rad", a, 0.004))];
+    if height {
+        m.push(("height", summary("m", h, 0.0002)));
+    }
+    (i, m)
+}
+
+/// The mock setup and three conditions measured with cohesion on (`measured`).
+pub fn three_conditions(height: bool) -> Result<(Setup, Observations)> {
+    let setup = setup_from(CONFIG)?;
+    let obs = observations(&(0..3).map(|i| measured(i, height)).collect::<Vec<_>>())?;
+    Ok((setup, obs))
 }

@@ -5,9 +5,10 @@ use std::time::Instant;
 
 use crate::error::{Context, Result, bail};
 
-use crate::analysis::{Diagnosis, Surfaces, diagnose};
+use crate::analysis::{Diagnosis, diagnose};
 use crate::config::DiagnoseConfig;
 use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup, run_and_measure};
+use crate::surfaces::Surfaces;
 use dem_calibrate::Store;
 use dem_calibrate::observations::{self, Observable, Observations};
 

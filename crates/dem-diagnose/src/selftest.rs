@@ -25,12 +25,13 @@ use serde::Serialize;
 use statrs::statistics::{Data, OrderStatistics};
 
 use crate::analysis::Diagnosis;
-use crate::analysis::{Surfaces, diagnose};
+use crate::analysis::diagnose;
 use crate::config::{CandidateSpec, SelftestSpec};
 use crate::pipeline::PileValues;
 use crate::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set_parameter};
 use crate::recovery::{self, ParameterRecovery, RecoverySummary};
 use crate::run::{Options, load_config};
+use crate::surfaces::Surfaces;
 use crate::synthetic::{Noise, NoiseDraws, measured, only};
 use dem_calibrate::Store;
 use dem_calibrate::observations::{self, ConditionSpec, Observations, ObservationsFile};
