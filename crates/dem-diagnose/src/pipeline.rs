@@ -14,18 +14,18 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use crate::error::{Context, Error, Result};
+use crate::error::{Context, Error, Result, bail};
 use dem_calibrate::error::chain;
 use dem_integrator::scenario::{RunResult, Scenario, ShapeSpec};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Calibrated, DiagnoseConfig};
 use crate::effects::{Effect, Targets};
-use dem_calibrate::Store;
 use dem_calibrate::changes::{Change, apply_all, pair_mut};
 use dem_calibrate::config::{MeasurementConfig, Parameter};
 use dem_calibrate::observations::{Observable, band_means};
 use dem_calibrate::simulate::{self, PileJob};
+use dem_calibrate::{JobRunner, Store};
 
 /// A diagnosis set up against its base scenario.
 pub struct Setup {
@@ -563,16 +563,23 @@ fn values_file(store: &Store, job: &PileJob, m: &MeasurementConfig) -> Result<Pa
     Ok(store.dir(&job.key).join(format!("diagnose-values-{}.json", &key[..12])))
 }
 
-/// Runs every job not in the store (`workers` in parallel) and measures every pile (cached
-/// beside the run in the store).
+/// Runs every job not in the store through `runner`, then measures every pile here, `workers`
+/// at once, from its final state in the store (the values cached beside the run). A runner's dry
+/// run is an [`Error::DryRun`].
 pub fn run_and_measure(
     store: &Store,
     jobs: &[PileJob],
+    runner: &dyn JobRunner,
     workers: usize,
     m: &MeasurementConfig,
 ) -> Result<Vec<PileValues>> {
     use rayon::prelude::*;
-    let results = simulate::run_all(store, jobs, workers)?;
+    let results = runner
+        .run(store, jobs)?
+        .ok_or_else(|| Error::DryRun(format!("{} diagnosis piles", jobs.len())))?;
+    if results.len() != jobs.len() {
+        bail!("the runner gave {} results for {} piles", results.len(), jobs.len());
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(workers.max(1))
         .build()

@@ -9,8 +9,8 @@ use crate::analysis::{Diagnosis, diagnose};
 use crate::config::DiagnoseConfig;
 use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup, run_and_measure};
 use crate::surfaces::Surfaces;
-use dem_calibrate::Store;
 use dem_calibrate::observations::{self, Observable, Observations};
+use dem_calibrate::{JobRunner, Store};
 
 /// What a diagnosis reads besides its observations, and how it measures.
 #[derive(Clone, Debug)]
@@ -19,8 +19,9 @@ pub struct Options {
     pub config: PathBuf,
     /// A calibrate `summary.json` whose optimum replaces the configured calibrated values.
     pub calibration: Option<PathBuf>,
-    /// Simulations in parallel.
-    pub workers: usize,
+    /// Piles measured at once on this machine, once the runner has finished them (the
+    /// simulations run where the runner runs them).
+    pub measure_workers: usize,
 }
 
 /// A diagnosis and what its report shows beside it: each stage's result.
@@ -116,11 +117,13 @@ pub fn check_conditions(setup: &Setup, obs: &Observations, config_path: &Path) -
 
 /// Diagnoses an observations file: its conditions planned against the configuration's models
 /// (observations → plan), the piles simulated into `store` and measured, their surrogates fitted,
-/// the parameters refitted and the models ranked (fits → diagnosis). Writes nothing but the
-/// store; the report is the caller's.
+/// the parameters refitted and the models ranked (fits → diagnosis). The piles the store lacks
+/// run through `runner`; they are measured here. Writes nothing but the store; the report is the
+/// caller's. A runner's dry run is an [`crate::Error::DryRun`].
 pub fn diagnose_file(
     options: &Options,
     observations_path: &Path,
+    runner: &dyn JobRunner,
     store: &Store,
 ) -> Result<Diagnosed> {
     let started = Instant::now();
@@ -132,7 +135,7 @@ pub fn diagnose_file(
     let plan = Plan::new(&setup, &inputs(&setup.config, &obs), &mut jobs)?;
     let stored = jobs.jobs.iter().filter(|j| store.contains(&j.key)).count();
     eprintln!(
-        "diagnose {} on {}: {} conditions ({} observed) × {} models = {} simulations, {} already in the store; {} in parallel",
+        "diagnose {} on {}: {} conditions ({} observed) × {} models = {} simulations, {} already in the store; {}",
         setup.config.name,
         obs.name,
         plan.conditions.len(),
@@ -140,9 +143,15 @@ pub fn diagnose_file(
         plan.models.len(),
         jobs.jobs.len(),
         stored,
-        options.workers
+        runner.describe()
     );
-    let piles = run_and_measure(store, &jobs.jobs, options.workers, &setup.config.measurement)?;
+    let piles = run_and_measure(
+        store,
+        &jobs.jobs,
+        runner,
+        options.measure_workers,
+        &setup.config.measurement,
+    )?;
     let surfaces = Surfaces::fit(&setup, &plan, &piles);
     let diagnosis = diagnose(&setup, &plan, &surfaces, &obs, jobs.jobs.len())?;
     let wall_s = started.elapsed().as_secs_f64();
@@ -175,7 +184,7 @@ mod tests {
         let options = Options {
             config: data.join("diagnose/study.ron"),
             calibration: Some(summary.clone()),
-            workers: 1,
+            measure_workers: 1,
         };
         let loaded = load_config(&options)?;
         assert_eq!(loaded.calibrated.len(), 3);

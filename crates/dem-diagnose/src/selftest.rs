@@ -24,17 +24,17 @@ use rand_pcg::Pcg64;
 use serde::Serialize;
 use statrs::statistics::{Data, OrderStatistics};
 
-use crate::analysis::Diagnosis;
-use crate::analysis::diagnose;
+use crate::analysis::{Diagnosis, diagnose};
 use crate::config::{CandidateSpec, SelftestSpec};
-use crate::pipeline::PileValues;
-use crate::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure, set_parameter};
+use crate::pipeline::{
+    ConditionInput, JobList, PileValues, Plan, Setup, run_and_measure, set_parameter,
+};
 use crate::recovery::{self, ParameterRecovery, RecoverySummary};
 use crate::run::{Options, load_config};
 use crate::surfaces::Surfaces;
 use crate::synthetic::{Noise, NoiseDraws, measured, only};
-use dem_calibrate::Store;
 use dem_calibrate::observations::{self, ConditionSpec, Observations, ObservationsFile};
+use dem_calibrate::{JobRunner, Store};
 
 /// One self-test case.
 #[derive(Clone, Debug, Serialize)]
@@ -170,12 +170,14 @@ fn draw_cases(setup: &Setup, spec: &SelftestSpec, quick: bool, rng: &mut Pcg64) 
 }
 
 /// Runs the self-test: its cases drawn, their synthetic tests simulated beside the design
-/// simulations into `store`, each case's observations written under `out/cases/` and diagnosed.
+/// simulations into `store` through `runner` (measured here), each case's observations written
+/// under `out/cases/` and diagnosed.
 /// The reports are the caller's.
 pub fn selftest(
     options: &Options,
     size: SelftestSize,
     out: &Path,
+    runner: &dyn JobRunner,
     store: &Store,
 ) -> Result<Selftest> {
     let started = Instant::now();
@@ -241,7 +243,7 @@ pub fn selftest(
     }
     let stored = jobs.jobs.iter().filter(|j| store.contains(&j.key)).count();
     eprintln!(
-        "diagnose --selftest{}: {} cases; {} design simulations ({} conditions × {} models) + {} synthetic tests = {} piles, {} already in the store; {} in parallel",
+        "diagnose --selftest{}: {} cases; {} design simulations ({} conditions × {} models) + {} synthetic tests = {} piles, {} already in the store; {}",
         if quick { " --quick" } else { "" },
         cases.len(),
         design_jobs,
@@ -250,9 +252,15 @@ pub fn selftest(
         jobs.jobs.len() - design_jobs,
         jobs.jobs.len(),
         stored,
-        options.workers
+        runner.describe()
     );
-    let values = run_and_measure(store, &jobs.jobs, options.workers, &setup.config.measurement)?;
+    let values = run_and_measure(
+        store,
+        &jobs.jobs,
+        runner,
+        options.measure_workers,
+        &setup.config.measurement,
+    )?;
     let surfaces = Surfaces::fit(&setup, &plan, &values);
     let mut results = Vec::new();
     let mut diagnoses = Vec::new();

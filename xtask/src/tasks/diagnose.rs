@@ -11,13 +11,15 @@
 //!
 //! Output: `target/diagnose/<name>/` (or `--out DIR`): `report.md`, `summary.json`, plots.
 //! Simulations are kept in the result store `target/diagnose/runs/` (or `--store DIR`), shared
-//! by every diagnosis: a rerun recomputes nothing that finished.
+//! by every diagnosis: a rerun recomputes nothing that finished. They run where `--executor`
+//! says (this machine, or a Slurm cluster, as `calibrate`'s); the piles are measured here.
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
 use crate::diagnosis::{report, selftest_report};
+use crate::executor::ExecutorArgs;
 use crate::tasks::calibrate::workspace_target;
 use dem_calibrate::Store;
 use dem_diagnose::{DiagnoseConfig, Options, SelftestSize, selftest};
@@ -62,9 +64,13 @@ pub struct Args {
     /// Forget every stored simulation of the store first.
     #[arg(long)]
     pub fresh: bool,
-    /// Simulations run in parallel (default: the number of cores).
+    /// Simulations run in parallel here, and piles measured at once (default: the number of
+    /// cores).
     #[arg(long)]
     pub workers: Option<usize>,
+    /// Where the simulations run (this machine, or a Slurm cluster).
+    #[command(flatten)]
+    pub executor: ExecutorArgs,
 }
 
 /// Runs the task.
@@ -78,22 +84,25 @@ pub fn run(args: Args) -> Result<()> {
         root.join(if args.selftest && args.quick { format!("{name}-quick") } else { name.clone() })
     });
     let store = args.store.clone().unwrap_or_else(|| root.join("runs"));
+    let workers =
+        args.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let runner = args.executor.build(workers, &out.join("slurm"))?;
     if args.fresh {
         Store::open(&store)?.clear()?;
+        runner.forget().context("--fresh")?;
     }
-    let options = Options {
-        config,
-        calibration: args.calibration.clone(),
-        workers: args
-            .workers
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
-    };
+    let options =
+        Options { config, calibration: args.calibration.clone(), measure_workers: workers };
     // Output and store must be writable before anything is simulated.
     Store::open(&out)?;
     let store = Store::open(&store)?;
     if args.selftest {
         let size = if args.quick { SelftestSize::Quick } else { SelftestSize::Full };
-        let run = dem_diagnose::selftest(&options, size, &out, &store)?;
+        let Some(run) =
+            dry_run(dem_diagnose::selftest(&options, size, &out, runner.as_ref(), &store))?
+        else {
+            return Ok(());
+        };
         for case in &run.cases {
             report::write(
                 &case.dir,
@@ -131,11 +140,28 @@ pub fn run(args: Args) -> Result<()> {
     }
     let observations =
         args.observations.clone().unwrap_or_else(|| PathBuf::from(STUDY_OBSERVATIONS_PATH));
-    let d = dem_diagnose::diagnose_file(&options, &observations, &store)?;
+    let Some(d) =
+        dry_run(dem_diagnose::diagnose_file(&options, &observations, runner.as_ref(), &store))?
+    else {
+        return Ok(());
+    };
     report::write(&out, &d.setup, &d.plan, &d.piles, &d.diagnosis, &d.observations, d.wall_s)?;
     for f in &d.diagnosis.findings {
         println!("- {f}");
     }
     println!("report: {}", out.join("report.md").display());
     Ok(())
+}
+
+/// A result of the library, `None` after a dry run (`--executor slurm --dry-run`: the runner
+/// showed what it would submit and ran nothing, so there is nothing to diagnose).
+fn dry_run<T>(result: dem_diagnose::Result<T>) -> Result<Option<T>> {
+    match result {
+        Ok(value) => Ok(Some(value)),
+        Err(dem_diagnose::Error::DryRun(_)) => {
+            eprintln!("--dry-run: nothing was submitted");
+            Ok(None)
+        }
+        Err(e) => Err(e.into()),
+    }
 }
