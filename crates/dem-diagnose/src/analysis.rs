@@ -1,9 +1,8 @@
-//! The statistical half of a diagnosis and its result: [`diagnose`] fits every model to the
-//! observations on the surrogates ([`crate::surfaces`], models in [`crate::models`]), tests the
+//! The statistical half of a diagnosis and its result: `diagnose` fits every model to the
+//! observations on the surrogates (the crate's `surfaces`, the models in `models`), tests the
 //! null model's form, ranks the effects by their held-out scores, and puts together the
-//! [`Diagnosis`]: the gap budget and where the gap lies ([`crate::budget`]), how far the gap
-//! shrinks with each effect, the next measurement ([`crate::next`]) and the findings
-//! ([`crate::findings`]).
+//! [`Diagnosis`]: the gap budget and where the gap lies (`budget`), how far the gap shrinks with
+//! each effect, the next measurement (`next`) and the findings in words (`findings`).
 //!
 
 use std::collections::BTreeMap;

@@ -23,7 +23,7 @@
 //!   Gaussian scatter at the sd pooled over all conditions instead.
 //!
 //! Each replicate gives every simulated job its point's mean plus a resampled residual vector,
-//! refits every surrogate ([`Surfaces::from_responses`]), draws each condition's observations as
+//! refits every surrogate (`Surfaces::from_responses`), draws each condition's observations as
 //! the truth plus its uncertainty σ times one resampled vector standardised by the pool's sd
 //! per observable (heavy tails kept: a pile whose base radius a few runaway straws stretch),
 //! assesses every model and keeps the null fit's χ² and the margin. The in-sample test's p
