@@ -463,8 +463,10 @@ fn calibration_through_slurm_matches_local() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A diagnosis small enough for the Slurm test: the self-test's tiny pile (about 6 s on one
-/// core), nothing refitted, cohesion off and on, two seeds at the optimum; two conditions.
+/// A diagnosis small enough for the Slurm test: the self-test's tiny pile (2–3 s on one core),
+/// nothing refitted, cohesion off and on, two seeds at the optimum, two conditions: 6 piles. Its
+/// observations stand well above the default's piles, so the diagnosis has a gap to explain
+/// (cohesion is named) and the whole statistical half runs, bootstrap included.
 fn tiny_diagnosis(dir: &Path) -> (PathBuf, PathBuf) {
     let config = dir.join("tiny-diagnosis.ron");
     std::fs::write(
@@ -476,7 +478,7 @@ fn tiny_diagnosis(dir: &Path) -> (PathBuf, PathBuf) {
     calibrated: [(name: "c", parameter: RollingFriction("stalk", "stalk"), value: 0.2, bounds: (0.1, 0.3))],
     effects: [(effect: cohesion, range: Some((0.0, 2000.0)))],
     design: (calibrated_levels: 2, effect_levels: 2, refit_calibrated_with_effects: false, replicates: 2, seed: 11),
-    measurement: (azimuths: 2, image_width_px: 200, band: (0.2, 0.8)),
+    measurement: (azimuths: 2, image_width_px: 800, band: (0.2, 0.8)),
 )"#
         ),
     )
@@ -485,8 +487,14 @@ fn tiny_diagnosis(dir: &Path) -> (PathBuf, PathBuf) {
     std::fs::write(
         &observations,
         r#"ObservationsFile(name: "slurm-tiny", conditions: [
-    (name: "base", changes: [], measured: (angle: Summary(unit: "deg", mean: 38.0, sd: 1.5, n: 3))),
-    (name: "low", changes: [OutletHeight(0.07)], measured: (angle: Summary(unit: "deg", mean: 36.0, sd: 1.5, n: 3))),
+    (name: "base", changes: [], measured: (
+        angle: Summary(unit: "deg", mean: 38.0, sd: 1.5, n: 3),
+        height: Summary(unit: "mm", mean: 30.0, sd: 1.0, n: 3),
+    )),
+    (name: "low", changes: [OutletHeight(0.07)], measured: (
+        angle: Summary(unit: "deg", mean: 36.0, sd: 1.5, n: 3),
+        height: Summary(unit: "mm", mean: 28.0, sd: 1.0, n: 3),
+    )),
 ])"#,
     )
     .expect("observations");
@@ -539,7 +547,7 @@ fn diagnosis_through_slurm_matches_local() {
         ],
         &dir.join("slurm.log"),
     );
-    assert!(slurm_log.contains("0 already in the store"), "{slurm_log}");
+    assert!(slurm_log.contains("6 simulations, 0 already in the store"), "{slurm_log}");
     let submitted: usize = submissions(&work).iter().map(|s| s.1.len()).sum();
     assert!(submitted > 0, "nothing went through Slurm:\n{slurm_log}");
     let local_out = dir.join("local-out");
@@ -549,6 +557,7 @@ fn diagnosis_through_slurm_matches_local() {
     // Every pile ran on Slurm (a task that failed once is submitted twice).
     assert!(submitted >= finished_keys(&slurm_runs).len(), "{submitted} tasks:\n{slurm_log}");
     let summary = |out: &Path| read_json(&out.join("summary.json")).expect("summary.json");
+    assert_eq!(summary(&local_out)["top_effect"], "cohesion", "the tiny diagnosis names nothing");
     assert_eq!(
         comparable(summary(&slurm_out)),
         comparable(summary(&local_out)),
