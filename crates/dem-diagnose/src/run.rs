@@ -127,6 +127,7 @@ pub fn diagnose_file(
     store: &Store,
 ) -> Result<Diagnosed> {
     let started = Instant::now();
+    // Observations and plan: everything that can be refused is, before anything is simulated.
     let config = load_config(options)?;
     let obs = observations::load(observations_path)?;
     let setup = Setup::new(config, &options.config)?;
@@ -145,6 +146,7 @@ pub fn diagnose_file(
         stored,
         runner.describe()
     );
+    // Piles: simulated where the runner runs them, measured here.
     let piles = run_and_measure(
         store,
         &jobs.jobs,
@@ -152,6 +154,7 @@ pub fn diagnose_file(
         options.measure_workers,
         &setup.config.measurement,
     )?;
+    // Surrogates, then the fits and the diagnosis on them.
     let surfaces = Surfaces::fit(&setup, &plan, &piles);
     let diagnosis = diagnose(&setup, &plan, &surfaces, &obs, jobs.jobs.len())?;
     let wall_s = started.elapsed().as_secs_f64();
