@@ -10,13 +10,17 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 
-use super::analysis::{Diagnosis, Surfaces, diagnose};
-use super::config::DiagnoseConfig;
-use super::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup};
-use super::run::inputs;
+use crate::analysis::{Diagnosis, diagnose};
+use crate::config::DiagnoseConfig;
+use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup};
+use crate::run::inputs;
+use crate::surfaces::Surfaces;
 use dem_calibrate::observations::{Observations, check, parse};
+
+/// A test's result: any error fails it with its message.
+pub type TestResult<T = ()> = std::result::Result<T, Box<dyn std::error::Error>>;
 
 /// The mock diagnosis: c refitted beside each of two effects, three levels each.
 pub const CONFIG: &str = r#"(
@@ -29,7 +33,7 @@ pub const CONFIG: &str = r#"(
 )"#;
 
 /// The path the mock configuration is read as (its scenario is relative to it).
-pub const CONFIG_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/diagnose/mock.ron");
+pub const CONFIG_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/diagnose/mock.ron");
 
 /// The changes of condition `i` (the plate diameter, so that every condition is its own
 /// scenario).
@@ -136,4 +140,27 @@ pub fn diagnosis(setup: &Setup, obs: &Observations) -> Result<Diagnosis> {
     let (plan, jobs, values) = planned(setup, obs)?;
     let surfaces = Surfaces::fit(setup, &plan, &values);
     diagnose(setup, &plan, &surfaces, obs, jobs)
+}
+
+/// A summary quantity (mean, sd, 4 repeats) in SI.
+pub fn summary(unit: &str, mean: f64, sd: f64) -> String {
+    format!("Summary(unit: \"{unit}\", mean: {mean}, sd: {sd}, n: 4)")
+}
+
+/// What condition `i` measures when cohesion is on at half strength and c at coded 0.2:
+/// the angle, and the height too when `height`.
+pub fn measured(i: usize, height: bool) -> (usize, Vec<(&'static str, String)>) {
+    let (a, h) = formula(i, 0.2, Some(("cohesion", 0.5)));
+    let mut m = vec![("angle", summary("rad", a, 0.004))];
+    if height {
+        m.push(("height", summary("m", h, 0.0002)));
+    }
+    (i, m)
+}
+
+/// The mock setup and three conditions measured with cohesion on (`measured`).
+pub fn three_conditions(height: bool) -> Result<(Setup, Observations)> {
+    let setup = setup_from(CONFIG)?;
+    let obs = observations(&(0..3).map(|i| measured(i, height)).collect::<Vec<_>>())?;
+    Ok((setup, obs))
 }

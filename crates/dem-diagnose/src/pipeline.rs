@@ -14,17 +14,18 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Error, Result, bail};
+use dem_calibrate::error::chain;
 use dem_integrator::scenario::{RunResult, Scenario, ShapeSpec};
 use serde::{Deserialize, Serialize};
 
-use super::config::{Calibrated, DiagnoseConfig};
-use super::effects::{Effect, Targets};
-use dem_calibrate::Store;
+use crate::config::{Calibrated, DiagnoseConfig};
+use crate::effects::{Effect, Targets};
 use dem_calibrate::changes::{Change, apply_all, pair_mut};
 use dem_calibrate::config::{MeasurementConfig, Parameter};
 use dem_calibrate::observations::{Observable, band_means};
 use dem_calibrate::simulate::{self, PileJob};
+use dem_calibrate::{JobRunner, Store};
 
 /// A diagnosis set up against its base scenario.
 pub struct Setup {
@@ -63,7 +64,7 @@ impl Setup {
     pub fn new(config: DiagnoseConfig, config_path: &Path) -> Result<Self> {
         let path = config.scenario_path(config_path);
         let loaded = dem_integrator::scenario::LoadedScenario::from_file(&path)
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(|e| crate::error::invalid!("{e}"))
             .with_context(|| format!("the base scenario of {}", config_path.display()))?;
         let mut base = loaded.scenario.clone();
         for template in &mut base.templates {
@@ -285,7 +286,7 @@ impl PlannedCondition {
 ///
 /// Every design point runs with the same design seeds, but the runs are independent piles all
 /// the same: a seed's deviation does not carry from one design point to another (see
-/// [`super::analysis`]), so nothing is corrected per seed.
+/// [`crate::analysis`]), so nothing is corrected per seed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSeeds {
     /// Every origin run, one per replicate seed: `replicates[r]` ran with `seed + r`.
@@ -562,16 +563,23 @@ fn values_file(store: &Store, job: &PileJob, m: &MeasurementConfig) -> Result<Pa
     Ok(store.dir(&job.key).join(format!("diagnose-values-{}.json", &key[..12])))
 }
 
-/// Runs every job not in the store (`workers` in parallel) and measures every pile (cached
-/// beside the run in the store).
+/// Runs every job not in the store through `runner`, then measures every pile here, `workers`
+/// at once, from its final state in the store (the values cached beside the run). A runner's dry
+/// run is an [`Error::DryRun`].
 pub fn run_and_measure(
     store: &Store,
     jobs: &[PileJob],
+    runner: &dyn JobRunner,
     workers: usize,
     m: &MeasurementConfig,
 ) -> Result<Vec<PileValues>> {
     use rayon::prelude::*;
-    let results = simulate::run_all(store, jobs, workers)?;
+    let results = runner
+        .run(store, jobs)?
+        .ok_or_else(|| Error::DryRun(format!("{} diagnosis piles", jobs.len())))?;
+    if results.len() != jobs.len() {
+        bail!("the runner gave {} results for {} piles", results.len(), jobs.len());
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(workers.max(1))
         .build()
@@ -597,7 +605,9 @@ pub fn run_and_measure(
                     || format!("{} ({})", job.label, store.dir(&job.key).display()),
                 )?;
                 let tmp = cache.with_extension("json.tmp");
-                std::fs::write(&tmp, serde_json::to_vec(&v)?)
+                let bytes =
+                    serde_json::to_vec(&v).with_context(|| format!("writing {}", tmp.display()))?;
+                std::fs::write(&tmp, bytes)
                     .with_context(|| format!("writing {}", tmp.display()))?;
                 std::fs::rename(&tmp, &cache)
                     .with_context(|| format!("writing {}", cache.display()))?;
@@ -612,11 +622,11 @@ pub fn run_and_measure(
     for (job, v) in jobs.iter().zip(values) {
         match v {
             Ok(v) => out.push(v),
-            Err(e) => failures.push(format!("{}: {e:#}", job.label)),
+            Err(e) => failures.push(format!("{}: {}", job.label, chain(&e))),
         }
     }
     if !failures.is_empty() {
-        bail!("{} piles could not be measured:\n  {}", failures.len(), failures.join("\n  "));
+        return Err(Error::Unmeasured { failures });
     }
     Ok(out)
 }

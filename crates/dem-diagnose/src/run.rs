@@ -3,28 +3,41 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 
-use super::analysis::{Diagnosis, Surfaces, diagnose};
-use super::config::DiagnoseConfig;
-use super::pipeline::{ConditionInput, JobList, Plan, Setup, run_and_measure};
-use super::report;
-use dem_calibrate::Store;
+use crate::analysis::{Diagnosis, diagnose};
+use crate::config::DiagnoseConfig;
+use crate::pipeline::{ConditionInput, JobList, PileValues, Plan, Setup, run_and_measure};
+use crate::surfaces::Surfaces;
 use dem_calibrate::observations::{self, Observable, Observations};
+use dem_calibrate::{JobRunner, Store};
 
-/// Where and how to run.
+/// What a diagnosis reads besides its observations, and how it measures.
 #[derive(Clone, Debug)]
 pub struct Options {
-    /// The diagnosis configuration.
+    /// The diagnosis configuration file (its directory resolves the base scenario's path).
     pub config: PathBuf,
     /// A calibrate `summary.json` whose optimum replaces the configured calibrated values.
     pub calibration: Option<PathBuf>,
-    /// Output directory of the report.
-    pub out: PathBuf,
-    /// The result store.
-    pub store: PathBuf,
-    /// Simulations in parallel.
-    pub workers: usize,
+    /// Piles measured at once on this machine, once the runner has finished them (the
+    /// simulations run where the runner runs them).
+    pub measure_workers: usize,
+}
+
+/// A diagnosis and what its report shows beside it: each stage's result.
+pub struct Diagnosed {
+    /// The configuration set up against its base scenario, with the effects resolved.
+    pub setup: Setup,
+    /// The observations diagnosed.
+    pub observations: Observations,
+    /// Every simulation, by condition and model.
+    pub plan: Plan,
+    /// What was read from each settled pile, in job order.
+    pub piles: Vec<PileValues>,
+    /// The diagnosis (`summary.json`).
+    pub diagnosis: Diagnosis,
+    /// Wall time from the start to the diagnosis (s).
+    pub wall_s: f64,
 }
 
 /// Reads a configuration and applies a calibrate summary's optimum to it.
@@ -102,21 +115,28 @@ pub fn check_conditions(setup: &Setup, obs: &Observations, config_path: &Path) -
     Ok(())
 }
 
-/// Diagnoses an observations file; writes the report into `options.out`.
-pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
+/// Diagnoses an observations file: its conditions planned against the configuration's models
+/// (observations → plan), the piles simulated into `store` and measured, their surrogates fitted,
+/// the parameters refitted and the models ranked (fits → diagnosis). The piles the store lacks
+/// run through `runner`; they are measured here. Writes nothing but the store; the report is the
+/// caller's. A runner's dry run is an [`crate::Error::DryRun`].
+pub fn diagnose_file(
+    options: &Options,
+    observations_path: &Path,
+    runner: &dyn JobRunner,
+    store: &Store,
+) -> Result<Diagnosed> {
     let started = Instant::now();
+    // Observations and plan: everything that can be refused is, before anything is simulated.
     let config = load_config(options)?;
     let obs = observations::load(observations_path)?;
     let setup = Setup::new(config, &options.config)?;
     check_conditions(&setup, &obs, &options.config)?;
-    // Output and store must be writable before anything is simulated.
-    Store::open(&options.out)?;
-    let store = Store::open(&options.store)?;
     let mut jobs = JobList::default();
     let plan = Plan::new(&setup, &inputs(&setup.config, &obs), &mut jobs)?;
     let stored = jobs.jobs.iter().filter(|j| store.contains(&j.key)).count();
     eprintln!(
-        "diagnose {} on {}: {} conditions ({} observed) × {} models = {} simulations, {} already in the store; {} in parallel",
+        "diagnose {} on {}: {} conditions ({} observed) × {} models = {} simulations, {} already in the store; {}",
         setup.config.name,
         obs.name,
         plan.conditions.len(),
@@ -124,29 +144,37 @@ pub fn run(options: &Options, observations_path: &Path) -> Result<Diagnosis> {
         plan.models.len(),
         jobs.jobs.len(),
         stored,
-        options.workers
+        runner.describe()
     );
-    let values = run_and_measure(&store, &jobs.jobs, options.workers, &setup.config.measurement)?;
-    let surfaces = Surfaces::fit(&setup, &plan, &values);
+    // Piles: simulated where the runner runs them, measured here.
+    let piles = run_and_measure(
+        store,
+        &jobs.jobs,
+        runner,
+        options.measure_workers,
+        &setup.config.measurement,
+    )?;
+    // Surrogates, then the fits and the diagnosis on them.
+    let surfaces = Surfaces::fit(&setup, &plan, &piles);
     let diagnosis = diagnose(&setup, &plan, &surfaces, &obs, jobs.jobs.len())?;
-    let wall = started.elapsed().as_secs_f64();
-    report::write(&options.out, &setup, &plan, &values, &diagnosis, &obs, wall)?;
-    Ok(diagnosis)
+    let wall_s = started.elapsed().as_secs_f64();
+    Ok(Diagnosed { setup, observations: obs, plan, piles, diagnosis, wall_s })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnose::mock;
+    use crate::mock;
+    use crate::mock::TestResult;
     use dem_calibrate::observations::{check, parse};
 
     /// A calibrate `summary.json`, read as the typed `Calibration`, sets the calibrated values to
     /// its optimum (the study's Table 4 analysed by the library and written as `calibrate` writes
     /// it); a file that is not one is named.
     #[test]
-    fn a_calibration_summary_sets_the_calibrated_values() -> Result<()> {
-        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data");
-        let config_path = Path::new(crate::tasks::calibrate::DEFAULT_CONFIG_PATH);
+    fn a_calibration_summary_sets_the_calibrated_values() -> TestResult<()> {
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+        let config_path = &data.join("calibration/default.ron");
         let config = dem_calibrate::CalibrationConfig::load(config_path)?;
         let table4 = data.join("table4.csv");
         let responses = dem_calibrate::read_responses(&config, &table4)?;
@@ -159,9 +187,7 @@ mod tests {
         let options = Options {
             config: data.join("diagnose/study.ron"),
             calibration: Some(summary.clone()),
-            out: dir.clone(),
-            store: dir.clone(),
-            workers: 1,
+            measure_workers: 1,
         };
         let loaded = load_config(&options)?;
         assert_eq!(loaded.calibrated.len(), 3);
@@ -169,13 +195,16 @@ mod tests {
             assert_eq!(Some(&c.value), calibration.optimum.actual.get(&c.name), "{}", c.name);
         }
         std::fs::write(&summary, "{\"optimum\": 3}")?;
-        let e = load_config(&options).map(|_| ()).map_err(|e| format!("{e:#}")).unwrap_err();
+        let e = load_config(&options)
+            .map(|_| ())
+            .map_err(|e| dem_calibrate::error::chain(&e))
+            .unwrap_err();
         assert!(e.contains("not a calibrate summary.json"), "{e}");
         std::fs::remove_dir_all(&dir)?;
         Ok(())
     }
 
-    fn observations(changes: &str) -> Result<Observations> {
+    fn observations(changes: &str) -> TestResult<Observations> {
         let text = format!(
             "ObservationsFile(name: \"t\", conditions: [(name: \"odd\", changes: [{changes}], \
              measured: (angle: Summary(unit: \"deg\", mean: 40.0, sd: 1.0, n: 3)))])"
@@ -185,16 +214,16 @@ mod tests {
         Ok(obs)
     }
 
-    fn error(setup: &Setup, changes: &str) -> Result<String> {
+    fn error(setup: &Setup, changes: &str) -> TestResult<String> {
         let obs = observations(changes)?;
         Ok(match check_conditions(setup, &obs, Path::new(mock::CONFIG_PATH)) {
             Ok(()) => String::new(),
-            Err(e) => format!("{e:#}"),
+            Err(e) => dem_calibrate::error::chain(&e),
         })
     }
 
     #[test]
-    fn conditions_the_scenario_cannot_express_are_named() -> Result<()> {
+    fn conditions_the_scenario_cannot_express_are_named() -> TestResult<()> {
         let setup = mock::setup_from(mock::CONFIG)?;
         assert_eq!(error(&setup, "OutletHeight(0.1)")?, "");
         for (changes, says) in [
@@ -215,9 +244,9 @@ mod tests {
     }
 
     #[test]
-    fn a_discharge_time_needs_a_funnel() -> Result<()> {
+    fn a_discharge_time_needs_a_funnel() -> TestResult<()> {
         let setup = mock::setup_from(mock::CONFIG)?;
-        let timed = |changes: &str| -> Result<String> {
+        let timed = |changes: &str| -> TestResult<String> {
             let text = format!(
                 "ObservationsFile(name: \"t\", conditions: [(name: \"odd\", changes: [{changes}], \
                  measured: (discharge_time: Values(unit: \"ms\", values: [120.0, 130.0])))])"
@@ -229,7 +258,7 @@ mod tests {
             assert!((c.values[&Observable::DischargeTime].mean - 0.125).abs() < 1e-15);
             Ok(match check_conditions(&setup, &obs, Path::new(mock::CONFIG_PATH)) {
                 Ok(()) => String::new(),
-                Err(e) => format!("{e:#}"),
+                Err(e) => dem_calibrate::error::chain(&e),
             })
         };
         assert_eq!(timed("OutletHeight(0.1)")?, "");
@@ -240,7 +269,7 @@ mod tests {
     }
 
     #[test]
-    fn candidates_the_scenario_cannot_express_name_the_configuration() -> Result<()> {
+    fn candidates_the_scenario_cannot_express_name_the_configuration() -> TestResult<()> {
         let text = mock::CONFIG.replace(
             "effects: [",
             r#"candidates: [(name: "wet", changes: [Cohesion("stalk", "clay", 100.0)])], effects: ["#,

@@ -6,11 +6,11 @@
 //! at `x` is `xᵀ(XᵀX)⁻¹x · σ²`, with σ² the larger of the simulations' pooled repeat variance
 //! (pure error, passed in) and the fit's own residual mean square when it has at least two
 //! residual degrees of freedom (lack of fit then shows up as a wider band, not a false precision).
-//! The runs are taken as independent (see [`super::analysis`] on why the shared design seeds
+//! The runs are taken as independent (see [`crate::analysis`] on why the shared design seeds
 //! are no common random numbers). With the pure error given, a saturated design (as many runs as
 //! terms) is enough.
 
-use anyhow::{Result, bail};
+use crate::error::{Result, bail};
 use dem_stats::LeastSquares;
 use faer::Mat;
 
@@ -131,9 +131,10 @@ impl Surrogate {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mock::TestResult;
 
     #[test]
-    fn an_exact_quadratic_is_recovered_with_its_variance() -> Result<()> {
+    fn an_exact_quadratic_is_recovered_with_its_variance() -> TestResult<()> {
         let mut points = Vec::new();
         let mut y = Vec::new();
         for a in [-1.0, 0.0, 1.0] {
@@ -155,7 +156,7 @@ mod tests {
     }
 
     #[test]
-    fn a_saturated_design_needs_the_pure_error() -> Result<()> {
+    fn a_saturated_design_needs_the_pure_error() -> TestResult<()> {
         let points = vec![vec![-1.0], vec![0.0], vec![1.0]];
         let y = vec![1.0, 2.0, 4.0];
         assert!(Surrogate::fit(&points, &y, &[2], 0.0).is_err());
